@@ -1,0 +1,101 @@
+//! The error type of the robot crate.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in the robot crate. Each variant names what a user must fix.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The URDF text could not be parsed or is inconsistent.
+    #[error("URDF {origin}: {message}")]
+    Urdf {
+        /// Where the URDF came from (a path or "<string>").
+        origin: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A joint kind copre does not model (prismatic, floating, planar, spherical).
+    #[error("joint `{joint}` is {kind}; only revolute, continuous and fixed joints are supported")]
+    UnsupportedJoint {
+        /// The joint's name.
+        joint: String,
+        /// Its URDF type.
+        kind: String,
+    },
+    /// A link named on the command line or in a config is not in the model.
+    #[error("link `{link}` is not in the model (links: {available})")]
+    LinkNotFound {
+        /// The missing link.
+        link: String,
+        /// The links that exist, comma separated.
+        available: String,
+    },
+    /// The tip link does not descend from the base link.
+    #[error("link `{tip}` is not below `{base}` in the kinematic tree")]
+    NoChain {
+        /// The base link.
+        base: String,
+        /// The tip link.
+        tip: String,
+    },
+    /// A vector had the wrong number of entries.
+    #[error("{what}: expected {expected} values, got {got}")]
+    DimensionMismatch {
+        /// What the vector is.
+        what: String,
+        /// The expected length.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
+    /// A value is NaN or infinite.
+    #[error("joint `{joint}`: {field} is not finite ({value})")]
+    NotFinite {
+        /// The joint.
+        joint: String,
+        /// The field (for example `q_rad`).
+        field: &'static str,
+        /// The offending value.
+        value: f64,
+    },
+    /// A command exceeds a joint limit; nothing was sent.
+    #[error("joint `{joint}`: {field} = {value} is outside the limit {limit}")]
+    OutOfLimit {
+        /// The joint.
+        joint: String,
+        /// The field (for example `q_rad`).
+        field: &'static str,
+        /// The offending value.
+        value: f64,
+        /// The limit, written as the range or bound that was violated.
+        limit: String,
+    },
+    /// A recording file is malformed, truncated or missing something copre needs.
+    #[error("{}: {message}", path.display())]
+    Recording {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The arm (driver, simulator or replay) reported a failure.
+    #[error("arm: {message}")]
+    Arm {
+        /// What failed.
+        message: String,
+    },
+    /// The mass matrix is not positive definite (a model with a massless moving subtree).
+    #[error("the mass matrix is not positive definite; does every moving link carry mass?")]
+    SingularMassMatrix,
+}
+
+/// The result type of the robot crate.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

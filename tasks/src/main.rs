@@ -1,0 +1,74 @@
+//! The `copre` command-line tool: a thin layer over the library crates.
+//!
+//! Exit codes: 0 success, 1 the task ran and failed, 2 bad usage or bad input.
+
+mod cmd_log;
+mod cmd_model;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// copre: weak-contact detection from joint signals, and contact-guided manipulation.
+#[derive(Debug, Parser)]
+#[command(name = "copre", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Inspect robot models.
+    #[command(subcommand)]
+    Model(cmd_model::ModelCommand),
+    /// Inspect recordings.
+    #[command(subcommand)]
+    Log(cmd_log::LogCommand),
+}
+
+/// An error that is the user's to fix (bad arguments or a bad input file): exit code 2.
+#[derive(Debug)]
+pub struct UsageError(pub anyhow::Error);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:#}", self.0)
+    }
+}
+
+impl std::error::Error for UsageError {}
+
+/// Wraps an error as a [`UsageError`] so that `main` exits with code 2.
+pub fn usage(e: impl Into<anyhow::Error>) -> anyhow::Error {
+    anyhow::Error::new(UsageError(e.into()))
+}
+
+fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Model(cmd) => cmd_model::run(cmd),
+        Command::Log(cmd) => cmd_log::run(cmd),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.downcast_ref::<UsageError>().is_some() { ExitCode::from(2) } else { ExitCode::from(1) }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn cli_definition_is_consistent() {
+        Cli::command().debug_assert();
+    }
+}
