@@ -37,7 +37,13 @@ impl JointCommand {
     /// A position command holding `q_rad` at rest with the given gains and no feed-forward.
     pub fn hold(q_rad: Vec<f64>, kp: Vec<f64>, kd: Vec<f64>) -> Self {
         let n = q_rad.len();
-        Self { q_rad, qd_rad_s: vec![0.0; n], tau_ff_nm: vec![0.0; n], kp, kd }
+        Self {
+            q_rad,
+            qd_rad_s: vec![0.0; n],
+            tau_ff_nm: vec![0.0; n],
+            kp,
+            kd,
+        }
     }
 
     /// Number of joints the command addresses.
@@ -104,7 +110,11 @@ impl JointLimits {
             ("command kd", cmd.kd.len()),
         ] {
             if len != n {
-                return Err(Error::DimensionMismatch { what: what.into(), expected: n, got: len });
+                return Err(Error::DimensionMismatch {
+                    what: what.into(),
+                    expected: n,
+                    got: len,
+                });
             }
         }
         for (i, lim) in self.joints.iter().enumerate() {
@@ -117,7 +127,11 @@ impl JointLimits {
             ];
             for (field, value) in fields {
                 if !value.is_finite() {
-                    return Err(Error::NotFinite { joint: lim.name.clone(), field, value });
+                    return Err(Error::NotFinite {
+                        joint: lim.name.clone(),
+                        field,
+                        value,
+                    });
                 }
             }
             let out = |field, value, limit: String| Error::OutOfLimit {
@@ -128,11 +142,19 @@ impl JointLimits {
             };
             let q = cmd.q_rad[i];
             if q < lim.lower_rad || q > lim.upper_rad {
-                return Err(out("q_rad", q, format!("[{}, {}] rad", lim.lower_rad, lim.upper_rad)));
+                return Err(out(
+                    "q_rad",
+                    q,
+                    format!("[{}, {}] rad", lim.lower_rad, lim.upper_rad),
+                ));
             }
             let qd = cmd.qd_rad_s[i];
             if qd.abs() > lim.velocity_rad_s {
-                return Err(out("qd_rad_s", qd, format!("±{} rad/s", lim.velocity_rad_s)));
+                return Err(out(
+                    "qd_rad_s",
+                    qd,
+                    format!("±{} rad/s", lim.velocity_rad_s),
+                ));
             }
             let tau = cmd.tau_ff_nm[i];
             if tau.abs() > lim.effort_nm {
@@ -210,12 +232,16 @@ mod tests {
         let mut c = ok_cmd();
         c.qd_rad_s[1] = f64::NAN;
         let e = limits().validate_command(&c).unwrap_err();
-        assert!(matches!(e, Error::NotFinite { ref joint, field: "qd_rad_s", .. } if joint == "joint2"));
+        assert!(
+            matches!(e, Error::NotFinite { ref joint, field: "qd_rad_s", .. } if joint == "joint2")
+        );
     }
+
+    type Edit = fn(&mut JointCommand);
 
     #[test]
     fn refuses_each_limit_violation() {
-        let cases: [(fn(&mut JointCommand), &str); 5] = [
+        let cases: [(Edit, &str); 5] = [
             (|c| c.q_rad[0] = 2.5, "q_rad"),
             (|c| c.q_rad[0] = -1.5, "q_rad"),
             (|c| c.qd_rad_s[0] = -3.5, "qd_rad_s"),
@@ -241,7 +267,11 @@ mod tests {
         c.kp.pop();
         assert!(matches!(
             limits().validate_command(&c),
-            Err(Error::DimensionMismatch { expected: 2, got: 1, .. })
+            Err(Error::DimensionMismatch {
+                expected: 2,
+                got: 1,
+                ..
+            })
         ));
     }
 }

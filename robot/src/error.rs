@@ -7,7 +7,7 @@ use std::path::PathBuf;
 #[non_exhaustive]
 pub enum Error {
     /// A file could not be read or written.
-    #[error("{}: {source}", path.display())]
+    #[error("{}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
@@ -17,7 +17,7 @@ pub enum Error {
     /// The URDF text could not be parsed or is inconsistent.
     #[error("URDF {origin}: {message}")]
     Urdf {
-        /// Where the URDF came from (a path or "<string>").
+        /// Where the URDF came from (a path, or `<string>`).
         origin: String,
         /// What is wrong.
         message: String,

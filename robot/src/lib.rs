@@ -7,8 +7,21 @@
 //! on real robots.
 
 mod arm;
+mod chain;
+mod chain_urdf;
+mod collision;
+mod dynamics;
 mod error;
+mod inertia;
+mod kinematics;
 pub mod math;
+pub mod models;
+pub mod motor_codec;
+pub mod recording;
 
 pub use self::arm::{Arm, JointCommand, JointLimit, JointLimits, JointState, Sample};
+pub use self::chain::{Chain, ChainJoint, ChainLink, JointKind, MAX_DOF};
+pub use self::collision::{CollisionShape, Geometry};
+pub use self::dynamics::Wrench;
 pub use self::error::{Error, Result};
+pub use self::inertia::RigidInertia;

@@ -4,6 +4,7 @@
 
 mod cmd_log;
 mod cmd_model;
+mod cmd_sim;
 
 use std::process::ExitCode;
 
@@ -25,6 +26,9 @@ enum Command {
     /// Inspect recordings.
     #[command(subcommand)]
     Log(cmd_log::LogCommand),
+    /// Simulate the arms and their scenes.
+    #[command(subcommand)]
+    Sim(cmd_sim::SimCommand),
 }
 
 /// An error that is the user's to fix (bad arguments or a bad input file): exit code 2.
@@ -48,6 +52,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Model(cmd) => cmd_model::run(cmd),
         Command::Log(cmd) => cmd_log::run(cmd),
+        Command::Sim(cmd) => cmd_sim::run(cmd),
     }
 }
 
@@ -57,7 +62,11 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            if e.downcast_ref::<UsageError>().is_some() { ExitCode::from(2) } else { ExitCode::from(1) }
+            if e.downcast_ref::<UsageError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
         }
     }
 }

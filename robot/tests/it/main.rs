@@ -1,0 +1,12 @@
+//! Integration tests of `copre_robot`; one module per subject.
+
+// clippy.toml allows unwrap inside #[test] functions only; the helpers here are test code too.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+mod dynamics_identities;
+mod energy;
+mod jacobian;
+mod model_tables;
+mod recording;
+mod urdf_errors;

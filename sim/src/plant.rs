@@ -1,0 +1,328 @@
+//! The arm as a plant: the plant model's rigid-body dynamics with reflected rotor inertia, joint
+//! friction, mechanical end stops and the contact load from the scene, integrated semi-implicitly.
+//!
+//! # Equation of motion
+//! `(M(q) + B) q̈ = τ_motor − τ_friction(q̇) + τ_stop − c(q, q̇) − g(q) + J_cᵀ f_contact`, with `B`
+//! the diagonal armature (rotor inertia × gear ratio², robots.md §2.3, §3.1).
+//!
+//! # Integration (one step of `h`)
+//! Semi-implicit Euler, `q̇' = q̇ + Δ`, `q' = q + h q̇'`, where every stiff term is linearised at
+//! the current state and evaluated at the new one: the motors' PD (slopes from
+//! [`JointDrive`]), the friction's slope `∂τ_f/∂q̇` (the smoothed Coulomb term is steep:
+//! up to 8 N·m·s/rad on a G1 wrist whose inertia is 4·10⁻³ kg·m²), the end stops, and the contact:
+//! while the end effector pushes a free object, the engine's force follows the arm's velocity
+//! with the object's mass, `f' ≈ f − (M_c/h)(v' − v)`, so `M_c` enters the step as an added mass.
+//! Solving
+//! `(M + B + h·(K_d + D_f + C_s) + h²·(K_p + K_s) + J_cᵀ M_c J_c) Δ = h·(τ − τ_f − bias) − h²·(K_p + K_s) q̇`
+//! keeps the light wrist joints and the contact stable at 1 kHz, where an explicit step is not.
+//! `bias = c + g − J_tipᵀ w` comes from RNEA of the plant model with the scene's wrench `w`.
+
+use copre_robot::math::{DMatrix, DVector, Matrix3, Vector3};
+use copre_robot::{Chain, Wrench};
+
+use crate::friction::FrictionModel;
+use crate::motor::JointDrive;
+use crate::{Error, Result};
+
+/// Stiffness of the mechanical end stops beyond the URDF limits, N·m/rad.
+pub const END_STOP_STIFFNESS_NM_RAD: f64 = 400.0;
+/// Damping of the end stops, N·m·s/rad.
+pub const END_STOP_DAMPING_NM_S_RAD: f64 = 4.0;
+
+/// The load the scene puts on the arm for the next step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactLoad {
+    /// The engine's contact wrench on the end effector, base frame, torque about the tip origin.
+    pub wrench: Wrench,
+    /// Mass of what the end effector pushes, as a 3 × 3 matrix in the base frame (`Σ m n nᵀ` over
+    /// the touched free objects), kg; zero when nothing movable is touched.
+    pub inertia_kg: Matrix3,
+    /// Where the contact acts, in the tip frame, m (for the added mass's Jacobian).
+    pub point_in_tip_m: Vector3,
+}
+
+impl ContactLoad {
+    /// No contact.
+    pub fn none() -> Self {
+        Self {
+            wrench: Wrench::zero(),
+            inertia_kg: Matrix3::zeros(),
+            point_in_tip_m: Vector3::zeros(),
+        }
+    }
+}
+
+/// The arm plant.
+#[derive(Clone, Debug)]
+pub struct ArmPlant {
+    chain: Chain,
+    armature_kg_m2: Vec<f64>,
+    friction: FrictionModel,
+    lower_rad: Vec<f64>,
+    upper_rad: Vec<f64>,
+    q_rad: Vec<f64>,
+    qd_rad_s: Vec<f64>,
+    qdd_rad_s2: Vec<f64>,
+    t_secs: f64,
+}
+
+impl ArmPlant {
+    /// A plant of `chain` with `armature_kg_m2` per joint and `friction`, at rest at `q_rad`.
+    /// Fails if a vector does not have one entry per joint.
+    pub fn new(
+        chain: Chain,
+        armature_kg_m2: Vec<f64>,
+        friction: FrictionModel,
+        q_rad: &[f64],
+    ) -> Result<Self> {
+        let n = chain.dof();
+        for (what, got) in [
+            ("armature_kg_m2", armature_kg_m2.len()),
+            ("friction joints", friction.dof()),
+            ("q_rad", q_rad.len()),
+        ] {
+            if got != n {
+                return Err(Error::DimensionMismatch {
+                    what,
+                    expected: n,
+                    got,
+                });
+            }
+        }
+        let limits = chain.limits();
+        Ok(Self {
+            lower_rad: limits.joints.iter().map(|j| j.lower_rad).collect(),
+            upper_rad: limits.joints.iter().map(|j| j.upper_rad).collect(),
+            chain,
+            armature_kg_m2,
+            friction,
+            q_rad: q_rad.to_vec(),
+            qd_rad_s: vec![0.0; n],
+            qdd_rad_s2: vec![0.0; n],
+            t_secs: 0.0,
+        })
+    }
+
+    /// The plant model.
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// The friction model.
+    pub fn friction(&self) -> &FrictionModel {
+        &self.friction
+    }
+
+    /// The armature per joint, kg·m².
+    pub fn armature_kg_m2(&self) -> &[f64] {
+        &self.armature_kg_m2
+    }
+
+    /// True joint positions, rad.
+    pub fn q_rad(&self) -> &[f64] {
+        &self.q_rad
+    }
+
+    /// True joint velocities, rad/s.
+    pub fn qd_rad_s(&self) -> &[f64] {
+        &self.qd_rad_s
+    }
+
+    /// Joint accelerations of the last step, rad/s².
+    pub fn qdd_rad_s2(&self) -> &[f64] {
+        &self.qdd_rad_s2
+    }
+
+    /// Plant time, s.
+    pub fn t_secs(&self) -> f64 {
+        self.t_secs
+    }
+
+    /// Advances by `h_secs` under the motor `drives` (one per joint), `gravity` (m/s², base
+    /// frame) and the scene's `contact`. Fails if `drives` has the wrong length or the step's
+    /// matrix is not positive definite (a degenerate model).
+    pub fn step(
+        &mut self,
+        drives: &[JointDrive],
+        gravity: &Vector3,
+        contact: &ContactLoad,
+        h_secs: f64,
+    ) -> Result<()> {
+        let n = self.chain.dof();
+        if drives.len() != n {
+            return Err(Error::DimensionMismatch {
+                what: "drives",
+                expected: n,
+                got: drives.len(),
+            });
+        }
+        let q = &self.q_rad;
+        let qd = &self.qd_rad_s;
+        let has_contact = contact.wrench.force_n.norm_squared() > 0.0
+            || contact.wrench.torque_nm.norm_squared() > 0.0;
+        let wrench = has_contact.then_some(&contact.wrench);
+        let zero = [0.0; copre_robot::MAX_DOF];
+        let mut bias = [0.0; copre_robot::MAX_DOF];
+        self.chain
+            .rnea_into(q, qd, &zero[..n], gravity, wrench, &mut bias[..n]);
+        let mut a = self.chain.mass_matrix(q);
+        let mut rhs = DVector::zeros(n);
+        let scale = self.friction.drift().scale(self.t_secs);
+        for j in 0..n {
+            let fj = &self.friction.joints()[j];
+            let v = qd[j];
+            let th = (fj.tanh_slope_s_rad * v).tanh();
+            let tau_f = scale * (fj.coulomb_nm * th + fj.viscous_nm_s_rad * v) + fj.offset_nm;
+            let d_f = scale
+                * (fj.coulomb_nm * fj.tanh_slope_s_rad * (1.0 - th * th) + fj.viscous_nm_s_rad);
+            // End stops: a stiff spring and damper beyond the limits.
+            let over = if q[j] > self.upper_rad[j] {
+                q[j] - self.upper_rad[j]
+            } else if q[j] < self.lower_rad[j] {
+                q[j] - self.lower_rad[j]
+            } else {
+                0.0
+            };
+            let (k_s, c_s) = if over != 0.0 {
+                (END_STOP_STIFFNESS_NM_RAD, END_STOP_DAMPING_NM_S_RAD)
+            } else {
+                (0.0, 0.0)
+            };
+            let tau_stop = -k_s * over - c_s * v;
+            let d = &drives[j];
+            let k = d.stiffness_nm_rad + k_s;
+            a[(j, j)] += self.armature_kg_m2[j]
+                + h_secs * (d.damping_nm_s_rad + d_f + c_s)
+                + h_secs * h_secs * k;
+            rhs[j] = h_secs * (d.tau_nm + tau_stop - tau_f - bias[j]) - h_secs * h_secs * k * v;
+        }
+        if has_contact && contact.inertia_kg.norm_squared() > 0.0 {
+            let jc = self.chain.jacobian_at(q, &contact.point_in_tip_m);
+            let jv = jc.fixed_rows::<3>(0);
+            let added: DMatrix = jv.transpose() * contact.inertia_kg * jv;
+            a += added;
+        }
+        let chol = a.cholesky().ok_or(Error::InvalidParameter {
+            name: "plant step matrix",
+            value: f64::NAN,
+            expected: "a positive definite mass matrix",
+        })?;
+        let dqd = chol.solve(&rhs);
+        for j in 0..n {
+            self.qdd_rad_s2[j] = dqd[j] / h_secs;
+            self.qd_rad_s[j] += dqd[j];
+            self.q_rad[j] += h_secs * self.qd_rad_s[j];
+        }
+        self.t_secs += h_secs;
+        Ok(())
+    }
+
+    /// The friction torque each joint loses at the current velocity, N·m (for ground truth).
+    pub fn friction_torques_nm(&self) -> Vec<f64> {
+        let mut out = vec![0.0; self.chain.dof()];
+        self.friction
+            .torques_nm(&self.qd_rad_s, self.t_secs, &mut out);
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::RobotKind;
+    use crate::friction::{JointFriction, ThermalDrift};
+    use copre_robot::models::arx_l5;
+
+    fn frictionless(n: usize) -> FrictionModel {
+        FrictionModel::new(
+            vec![
+                JointFriction {
+                    coulomb_nm: 0.0,
+                    tanh_slope_s_rad: 1.0,
+                    viscous_nm_s_rad: 0.0,
+                    offset_nm: 0.0,
+                };
+                n
+            ],
+            ThermalDrift::NONE,
+        )
+    }
+
+    #[test]
+    fn a_passive_arm_conserves_energy_over_a_short_swing() {
+        // No motors, no friction: total energy drifts by the integrator only (semi-implicit
+        // Euler is symplectic for the explicit part; at 1 kHz the drift over 0.5 s is < 1 %).
+        let chain = arx_l5().unwrap();
+        let n = chain.dof();
+        let q0 = [0.0, 1.0, 1.2, 0.3, 0.2, 0.1];
+        let mut p = ArmPlant::new(chain.clone(), vec![0.0; n], frictionless(n), &q0).unwrap();
+        let g = Vector3::new(0.0, 0.0, -9.81);
+        let energy = |p: &ArmPlant| {
+            p.chain().kinetic_energy(p.q_rad(), p.qd_rad_s()) + p.chain().potential_energy(p.q_rad(), &g)
+        };
+        let e0 = energy(&p);
+        let drives = vec![JointDrive::ZERO; n];
+        let mut max_ke: f64 = 0.0;
+        for _ in 0..500 {
+            p.step(&drives, &g, &ContactLoad::none(), 0.001).unwrap();
+            max_ke = max_ke.max(p.chain().kinetic_energy(p.q_rad(), p.qd_rad_s()));
+        }
+        let drift = (energy(&p) - e0).abs();
+        assert!(max_ke > 0.1, "the arm must swing ({max_ke} J)");
+        assert!(drift < 0.01 * max_ke, "energy drift {drift} J of {max_ke} J");
+    }
+
+    #[test]
+    fn a_stiff_pd_on_a_light_joint_is_stable_and_holds() {
+        // kp 1000 N·m/rad on joint 6 (inertia ~1e-3 kg·m²): ω·h ≈ 1, explicitly marginal; the
+        // implicit step must converge to the setpoint without oscillating up.
+        let chain = arx_l5().unwrap();
+        let n = chain.dof();
+        let q0 = [0.0, 1.0, 1.2, 0.3, 0.2, 0.0];
+        let mut p = ArmPlant::new(
+            chain.clone(),
+            vec![0.0; n],
+            FrictionModel::sample(RobotKind::Arx, 1),
+            &q0,
+        )
+        .unwrap();
+        let g = Vector3::new(0.0, 0.0, -9.81);
+        for _ in 0..2000 {
+            let grav = p.chain().gravity_torques(p.q_rad(), &g);
+            let drives: Vec<JointDrive> = (0..n)
+                .map(|j| {
+                    let target = if j == 5 { 0.5 } else { q0[j] };
+                    let (kp, kd) = if j == 5 { (1000.0, 2.0) } else { (200.0, 5.0) };
+                    JointDrive {
+                        tau_nm: kp * (target - p.q_rad()[j]) - kd * p.qd_rad_s()[j] + grav[j],
+                        stiffness_nm_rad: kp,
+                        damping_nm_s_rad: kd,
+                    }
+                })
+                .collect();
+            p.step(&drives, &g, &ContactLoad::none(), 0.001).unwrap();
+        }
+        // Within friction/kp of the target (Coulomb ≤ 0.14 N·m, offset ≤ 0.02: < 1 mrad).
+        assert!((p.q_rad()[5] - 0.5).abs() < 2e-3, "{:?}", p.q_rad());
+        assert!(p.qd_rad_s().iter().all(|v| v.abs() < 1e-3), "{:?}", p.qd_rad_s());
+    }
+
+    #[test]
+    fn end_stops_hold_a_falling_joint() {
+        let chain = arx_l5().unwrap();
+        let n = chain.dof();
+        // Joint 2 at 0.05 rad above its lower limit with no motor: gravity drives it down.
+        let q0 = [0.0, 0.0, 1.6, 0.0, 0.0, 0.0];
+        let mut p = ArmPlant::new(chain, vec![0.032; n], frictionless(n), &q0).unwrap();
+        let g = Vector3::new(0.0, 0.0, -9.81);
+        let drives = vec![JointDrive::ZERO; n];
+        for _ in 0..3000 {
+            p.step(&drives, &g, &ContactLoad::none(), 0.001).unwrap();
+        }
+        let lim = p.chain().limits();
+        for (q, l) in p.q_rad().iter().zip(&lim.joints) {
+            assert!(*q > l.lower_rad - 0.1 && *q < l.upper_rad + 0.1, "{q} vs {l:?}");
+        }
+        assert!(p.step(&drives[..3], &g, &ContactLoad::none(), 0.001).is_err());
+    }
+}

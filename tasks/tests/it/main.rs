@@ -1,0 +1,97 @@
+//! Integration tests of the `copre` binary, run as a user would run it.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn copre(args: &[&str]) -> Output {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    Command::new(env!("CARGO_BIN_EXE_copre"))
+        .args(args)
+        .current_dir(root)
+        .output()
+        .expect("the copre binary runs")
+}
+
+fn text(out: &[u8]) -> String {
+    String::from_utf8_lossy(out).into_owned()
+}
+
+#[test]
+fn model_check_prints_the_arx_l5() {
+    let out = copre(&["model", "check", "robot/models/arx_l5.urdf"]);
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "stderr: {}", text(&out.stderr));
+    for want in [
+        "joint1",
+        "joint6",
+        "revolute",
+        "base_link -> eef_link",
+        "total mass",
+        "tool pose",
+        "gravity torques",
+    ] {
+        assert!(stdout.contains(want), "missing {want:?} in\n{stdout}");
+    }
+    // The zero-pose tool position of robots.md §1.7(e).
+    assert!(stdout.contains("(0.25270, 0.00005, 0.16350)"), "{stdout}");
+}
+
+#[test]
+fn model_check_takes_base_tip_and_q() {
+    let out = copre(&[
+        "model",
+        "check",
+        "robot/models/g1_right_arm.urdf",
+        "--base",
+        "torso_link",
+        "--tip",
+        "right_wrist_yaw_link",
+        "--q",
+        "-1.57,0,0,0,0,0,0",
+    ]);
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "stderr: {}", text(&out.stderr));
+    assert!(
+        stdout.contains("torso_link -> right_wrist_yaw_link, 7 joints"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("-4.5323"),
+        "shoulder pitch holding torque at sp = -1.57:\n{stdout}"
+    );
+}
+
+#[test]
+fn garbage_urdf_exits_2_and_names_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad: PathBuf = dir.path().join("garbage.urdf");
+    std::fs::write(&bad, "<robot name='x'><link name=").unwrap();
+    let out = copre(&["model", "check", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "stdout: {}", text(&out.stdout));
+    let stderr = text(&out.stderr);
+    assert!(stderr.contains("garbage.urdf"), "{stderr}");
+}
+
+#[test]
+fn bad_link_or_q_exits_2() {
+    let out = copre(&[
+        "model",
+        "check",
+        "robot/models/arx_l5.urdf",
+        "--tip",
+        "hand",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("`hand` is not in the model"));
+    let out = copre(&["model", "check", "robot/models/arx_l5.urdf", "--q", "0,1"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = text(&out.stderr);
+    assert!(
+        stderr.contains("arx_l5.urdf") && stderr.contains("expected 6 values, got 2"),
+        "{stderr}"
+    );
+    let out = copre(&["model", "check", "robot/models/missing.urdf"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("missing.urdf"));
+}
+mod log_info;
