@@ -1,9 +1,10 @@
-//! The push-scene benchmark: wall time per physics step and the real-time factor on one thread.
+//! The benchmarks: the push scene alone ([`push_scene`]) and the full push loop with the arm
+//! ([`full_loop`]), wall time and real-time factor on one thread.
 //!
-//! The scene is the contact trials' scene without the arm: the table, one book stack, and the
+//! [`push_scene`] is the contact trials' scene without the arm: the table, one book stack, and the
 //! robot's end effector driven kinematically at 1 kHz, approaching, pushing the stack at
-//! 0.04 m/s and reading the contact wrench every step, trial after trial (the arm plant will add its own dynamics on
-//! top, so this is the scene's share of the cost).
+//! 0.04 m/s and reading the contact wrench every step, trial after trial: the engine's share of
+//! the cost. [`full_loop`] runs whole contact trials, arm included.
 
 use std::time::Instant;
 
@@ -93,6 +94,80 @@ pub fn push_scene(
         wall_secs,
         contact_steps,
     })
+}
+
+/// Figures of the full push loop.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopReport {
+    /// Trials run.
+    pub trials: usize,
+    /// Simulated time, s.
+    pub sim_secs: f64,
+    /// Wall time, s (setup included: path, inverse kinematics, scene).
+    pub wall_secs: f64,
+    /// Plant steps simulated.
+    pub steps: u64,
+    /// Steps the engine ran (the others it skipped: nothing movable near).
+    pub engine_steps: u64,
+    /// Mean steady push force, N.
+    pub push_force_n: f64,
+}
+
+impl LoopReport {
+    /// Simulated seconds per wall second.
+    pub fn real_time_factor(&self) -> f64 {
+        self.sim_secs / self.wall_secs.max(1e-12)
+    }
+}
+
+/// Runs `trials` contact trials of `robot` pushing `stack` at `speed_m_s` through the whole
+/// loop (plant, motors, SDK or `LowState`, engine, readout, user loop with IK), unrecorded, on
+/// the calling thread, and times them.
+///
+/// # Errors
+/// As [`crate::trial::run_trial`]; `trials` = 0 is an error.
+pub fn full_loop(
+    robot: crate::RobotKind,
+    stack: &BookStack,
+    speed_m_s: f64,
+    trials: usize,
+    scene: &SceneConfig,
+) -> Result<LoopReport> {
+    if trials == 0 {
+        return Err(Error::InvalidParameter {
+            name: "trials",
+            value: 0.0,
+            expected: "at least 1",
+        });
+    }
+    let mut report = LoopReport {
+        trials,
+        sim_secs: 0.0,
+        wall_secs: 0.0,
+        steps: 0,
+        engine_steps: 0,
+        push_force_n: 0.0,
+    };
+    let start = Instant::now();
+    for k in 0..trials {
+        let mut spec = crate::trial::TrialSpec::new(
+            robot,
+            crate::trial::TrialKind::Contact {
+                stack: stack.clone(),
+                speed_m_s,
+            },
+            1,
+            k as u64 + 1,
+        );
+        spec.scene = scene.clone();
+        let r = crate::trial::run_trial(&spec, None)?;
+        report.sim_secs += r.sim_secs;
+        report.steps += (r.sim_secs / scene.dt_secs).round() as u64;
+        report.engine_steps += r.engine_steps;
+        report.push_force_n += r.steady_push_force_n.unwrap_or(0.0) / trials as f64;
+    }
+    report.wall_secs = start.elapsed().as_secs_f64();
+    Ok(report)
 }
 
 #[cfg(test)]

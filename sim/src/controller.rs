@@ -22,6 +22,7 @@ use copre_robot::math::Vector3;
 use copre_robot::motor_codec::MotorKind;
 use copre_robot::{Chain, JointCommand, JointState};
 
+use crate::kernel::{ChainKernel, KERNEL_MAX_DOF};
 use crate::motor::{ArxMotor, G1Motor, JointDrive, MitSetpoint};
 use crate::readout::{ArxReadout, G1Readout};
 use crate::sdk::{ArxSdk, ArxSdkConfig, SdkCommand, SdkMode};
@@ -33,7 +34,7 @@ pub struct ArxController {
     sdk: ArxSdk,
     motors: Vec<ArxMotor>,
     readout: ArxReadout,
-    nominal: Chain,
+    nominal: ChainKernel,
     gravity_nominal: Vector3,
     latest: JointState,
 }
@@ -65,7 +66,7 @@ impl ArxController {
             sdk,
             motors,
             readout,
-            nominal,
+            nominal: ChainKernel::new(&nominal)?,
             gravity_nominal: copre_robot::math::default_gravity(),
             latest: JointState {
                 t_secs: 0.0,
@@ -87,16 +88,10 @@ impl ArxController {
     ) -> Result<()> {
         let reading = self.readout.read(t_secs, q_rad, qd_rad_s, tau_motor_nm)?;
         let n = self.nominal.dof();
-        let zero = [0.0; copre_robot::MAX_DOF];
-        let mut gravity = [0.0; copre_robot::MAX_DOF];
-        self.nominal.rnea_into(
-            &reading.q_rad,
-            &zero[..n],
-            &zero[..n],
-            &self.gravity_nominal,
-            None,
-            &mut gravity[..n],
-        );
+        let mut gravity = [0.0; KERNEL_MAX_DOF];
+        let frames = self.nominal.frames(&reading.q_rad);
+        self.nominal
+            .gravity(&frames, &self.gravity_nominal, &mut gravity[..n]);
         let setpoints = self.sdk.step(&reading, &gravity[..n])?;
         for (m, sp) in self.motors.iter_mut().zip(&setpoints) {
             m.command(sp);
@@ -145,6 +140,11 @@ impl ArxController {
         &self.sdk
     }
 
+    /// The setpoints the motors apply (decoded from their last frames).
+    pub fn motor_setpoints(&self) -> Vec<MitSetpoint> {
+        self.motors.iter().map(|m| *m.applied()).collect()
+    }
+
     /// The motor types.
     pub fn motor_kinds(&self) -> Vec<MotorKind> {
         self.motors.iter().map(ArxMotor::kind).collect()
@@ -172,7 +172,9 @@ impl G1Controller {
     /// starting passive at `q0_rad`.
     pub fn new(readout: G1Readout, nominal: Chain, q0_rad: &[f64]) -> Result<Self> {
         let n = nominal.dof();
-        if readout.gains().len() != n || q0_rad.len() != n || n != G1Motor::RIGHT_ARM_LIMITS_NM.len()
+        if readout.gains().len() != n
+            || q0_rad.len() != n
+            || n != G1Motor::RIGHT_ARM_LIMITS_NM.len()
         {
             return Err(Error::DimensionMismatch {
                 what: "G1 controller joints",

@@ -1,11 +1,11 @@
 //! The contact geometry of each robot's end effector: what touches the book when the arm pushes.
 //!
-//! The end-effector frame used here has x along the pushing direction (the contact face's outward
-//! normal) and z up while pushing. Both shapes are rounded boxes with a flat front face, so a push
-//! on a stack's side is face-on-face at any height and has no downward component (a round tip
-//! touching a thin book's top edge would press it into the table and raise its friction).
-//! The sizes are estimates from the robots' hardware; the arm plant will align them with the
-//! URDF collision geometry.
+//! The shape's own frame has x along the pushing direction (the contact face's outward normal)
+//! and z up while pushing; [`EeShape::tip_from_shape`] places it in the arm's tip frame. Both
+//! shapes are rounded boxes with a flat front face, so a push on a stack's side has no downward
+//! component (a round tip touching a thin book's top edge would press it into the table and raise
+//! its friction). The ARX pushes with the side of its closed fingers, pointing straight down; the
+//! G1 pushes with the fingertip end of its hand, pointing forward, thumb up.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use parry3d::shape::SharedShape;
@@ -43,16 +43,17 @@ impl EeShape {
     /// The end-effector contact shape of `robot`:
     /// - ARX L5: the closed parallel gripper's fingertips, 30 mm along the push, 50 mm wide, 60 mm
     ///   tall.
-    /// - G1: the rubber hand (0.170 kg, 0.1 m long), a 30 × 70 × 90 mm mitten.
+    /// - G1: the rubber hand (0.170 kg), the URDF's 100 × 30 × 70 mm box; it pushes with its
+    ///   fingertip end (a 30 × 70 mm face), the hand pointing forward with the thumb up.
     ///
     /// Both get a surface coefficient of 0.1 (pair ≈ 0.04–0.06 with a stack; see `friction`).
     ///
     /// Placement in the tip frame (from the URDF collision geometry): ARX: the jaws span
     /// `eef_link` x from −0.055 to +0.005 (link6 x 0.10–0.16) and are 30 mm thick along link6 z,
     /// so the shape's centre is at x = −0.025, its up axis is −x (fingers pointing down) and its
-    /// pushing axis is +z. G1: the hand box spans `right_rubber_hand` x 0.005–0.105 and is 30 mm
-    /// thick along y, so the centre is at (0.055, 0.003, 0), up is −x (hand pointing down), and the
-    /// back of the hand (−y) pushes.
+    /// pushing axis is +z. G1: the hand box spans `right_rubber_hand` x 0.005–0.105, y ±0.015
+    /// and z ±0.035 about (0.055, 0.003, 0); the shape is that box with the tip's axes (x along
+    /// the fingers, the pushing direction; z across the hand, up when the thumb is up).
     pub fn of(robot: RobotKind) -> Self {
         match robot {
             RobotKind::Arx => Self {
@@ -67,12 +68,12 @@ impl EeShape {
             },
             RobotKind::G1 => Self {
                 name: "g1-rubber-hand",
-                half_extents_m: [0.010, 0.030, 0.040],
+                half_extents_m: [0.045, 0.010, 0.030],
                 border_radius_m: 0.005,
                 friction: 0.1,
                 tip_from_shape: Isometry3::from_parts(
                     Translation3::new(0.055, 0.003, 0.0),
-                    axes(-Vector3::y(), Vector3::z(), -Vector3::x()),
+                    UnitQuaternion::identity(),
                 ),
             },
         }
@@ -123,14 +124,26 @@ mod tests {
             let ee = EeShape::of(robot);
             let r = ee.tip_from_shape.rotation.to_rotation_matrix();
             assert!((r.matrix().determinant() - 1.0).abs() < 1e-12);
-            // The shape's up axis is the tip's −x (fingers / hand pointing along tip x).
-            assert!((r * Vector3::z() + Vector3::x()).norm() < 1e-12);
+            // ARX: the shape's up axis is the tip's −x (fingers pointing along tip x); G1: the
+            // shape pushes along the tip's x (the fingers).
+            match robot {
+                RobotKind::Arx => assert!((r * Vector3::z() + Vector3::x()).norm() < 1e-12),
+                RobotKind::G1 => assert!((r * Vector3::x() - Vector3::x()).norm() < 1e-12),
+            }
             let pose = Isometry3::new(Vector3::new(0.1, 0.2, 0.3), Vector3::new(0.2, -0.4, 0.9));
             let aabb = ee.shared_shape().compute_aabb(&crate::to_pose(&pose));
             let top = ee.support_m(&pose, &Vector3::z());
             let low = ee.lowest_z_m(&pose);
-            assert!((top - f64::from(aabb.maxs.z)).abs() < 1e-5, "{top} {:?}", aabb.maxs);
-            assert!((low - f64::from(aabb.mins.z)).abs() < 1e-5, "{low} {:?}", aabb.mins);
+            assert!(
+                (top - f64::from(aabb.maxs.z)).abs() < 1e-5,
+                "{top} {:?}",
+                aabb.maxs
+            );
+            assert!(
+                (low - f64::from(aabb.mins.z)).abs() < 1e-5,
+                "{low} {:?}",
+                aabb.mins
+            );
         }
     }
 

@@ -56,8 +56,8 @@ pub enum Error {
     /// The robot layer failed (a model, a command outside the limits, a recording).
     #[error(transparent)]
     Robot(#[from] copre_robot::Error),
-    /// A file or folder could not be read or written.
-    #[error("{}: {source}", path.display())]
+    /// A file or folder could not be read or written (the cause is the error's source).
+    #[error("{}", path.display())]
     Io {
         /// The file or folder.
         path: std::path::PathBuf,
@@ -65,7 +65,9 @@ pub enum Error {
         source: std::io::Error,
     },
     /// The inverse kinematics found no joint configuration for a pose of a motion.
-    #[error("no joint configuration reaches {what} (residual {position_error_m} m, {orientation_error_rad} rad)")]
+    #[error(
+        "no joint configuration reaches {what} (residual {position_error_m} m, {orientation_error_rad} rad)"
+    )]
     Unreachable {
         /// Which pose of which motion.
         what: String,

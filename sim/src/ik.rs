@@ -6,7 +6,7 @@
 //! (base frame; `w` = [`IkConfig::orientation_weight_m`] turns radians into metres so both parts
 //! count alike), the step is `Δq = Jwᵀ (Jw Jwᵀ + λ² I)⁻¹ e` with `Jw` the geometric Jacobian with its
 //! angular rows scaled by `w`, plus, on redundant arms, a null-space pull towards a posture,
-//! `(I − Jw⁺ Jw) k (q_posture − q)`. The step is capped at [`IkConfig::max_step_rad`] and the
+//! `(I − Jw⁺ Jw) k (q_posture − q)` (first iteration of each solve). The step is capped at [`IkConfig::max_step_rad`] and the
 //! result clamped into the limits shrunk by [`IkConfig::limit_margin_rad`], so an unreachable
 //! target ends at the limit rather than beyond it (the solution then reports its residual).
 //! Warm-started from the previous command along a path, two or three iterations suffice.
@@ -158,7 +158,8 @@ impl IkSolver {
         let mut iterations = 0;
         loop {
             let (dp, dr) = pose_error(target, &self.chain.tool_pose(&q));
-            let done = dp.norm() <= self.config.tolerance_m && dr.norm() <= self.config.tolerance_rad;
+            let done =
+                dp.norm() <= self.config.tolerance_m && dr.norm() <= self.config.tolerance_rad;
             if done || iterations >= self.config.max_iterations {
                 return IkSolution {
                     q_rad: q,
@@ -172,14 +173,19 @@ impl IkSolver {
             let jw = self.weighted_jacobian(&q);
             let pinv = self.damped_pinv(&jw);
             let mut dq = &pinv * e;
-            if let Some(posture) = &self.posture_rad {
-                if n > 6 && self.config.posture_gain > 0.0 {
-                    let pull = DVector::from_fn(n, |i, _| {
-                        self.config.posture_gain * (posture.get(i).copied().unwrap_or(0.0) - q[i])
-                    });
-                    let null = DMatrix::identity(n, n) - &pinv * &jw;
-                    dq += null * pull;
-                }
+            // The posture pull acts on the first iteration of a solve only: along a path the
+            // solves are warm-started, so it still draws the arm to the posture, while the
+            // following iterations converge on the pose undisturbed.
+            if let Some(posture) = &self.posture_rad
+                && n > 6
+                && iterations == 1
+                && self.config.posture_gain > 0.0
+            {
+                let pull = DVector::from_fn(n, |i, _| {
+                    self.config.posture_gain * (posture.get(i).copied().unwrap_or(0.0) - q[i])
+                });
+                let null = DMatrix::identity(n, n) - &pinv * &jw;
+                dq += null * pull;
             }
             let biggest = dq.amax();
             if biggest > self.config.max_step_rad {

@@ -70,7 +70,14 @@ impl JointDrive {
 
 /// The MIT law as a [`JointDrive`]: torque `scale·(kp(q* − q) + kd(q̇* − q̇) + ff)` saturated to
 /// `±limit_nm`, slopes `scale·kp`, `scale·kd` unless saturated.
-fn mit_drive(sp: &MitSetpoint, scale: f64, ff: f64, q_rad: f64, qd_rad_s: f64, limit_nm: f64) -> JointDrive {
+fn mit_drive(
+    sp: &MitSetpoint,
+    scale: f64,
+    ff: f64,
+    q_rad: f64,
+    qd_rad_s: f64,
+    limit_nm: f64,
+) -> JointDrive {
     let raw = scale * (sp.kp * (sp.q_rad - q_rad) + sp.kd * (sp.qd_rad_s - qd_rad_s) + ff);
     if raw.abs() > limit_nm {
         JointDrive {

@@ -5,24 +5,78 @@
 //! `(M(q) + B) q̈ = τ_motor − τ_friction(q̇) + τ_stop − c(q, q̇) − g(q) + J_cᵀ f_contact`, with `B`
 //! the diagonal armature (rotor inertia × gear ratio², robots.md §2.3, §3.1).
 //!
+//! # Friction
+//! The Coulomb part of each joint's friction is integrated as a Dahl presliding model: a bristle
+//! deflection `z` with `ż = q̇ − |q̇| z / ε`, torque `τ_c = (s(t)·Fc / ε) z`. While sliding it
+//! settles to `s(t)·Fc·sign(q̇)` within `ε` ([`PRESLIDING_RAD`] = 1 mrad) of travel, the Coulomb
+//! level of the [`FrictionModel`]; at rest it holds whatever torque within ±Fc the joint stopped
+//! with, so a resting joint's motor torque depends on its history (stiction hysteresis), and a
+//! small load change on a resting joint is taken by the gearbox before the motor sees it. The
+//! viscous part `s(t)·Fv·q̇` and the offset `Fo` act as in [`FrictionModel`]. Each run starts from
+//! a bristle state of its own ([`ArmPlant::set_presliding_state`]). `ε` is an assumption: no source
+//! gives the presliding displacement of these gearboxes; 0.1–1 mrad is typical of small
+//! reducers.
+//!
 //! # Integration (one step of `h`)
 //! Semi-implicit Euler, `q̇' = q̇ + Δ`, `q' = q + h q̇'`, where every stiff term is linearised at
 //! the current state and evaluated at the new one: the motors' PD (slopes from
-//! [`JointDrive`]), the friction's slope `∂τ_f/∂q̇` (the smoothed Coulomb term is steep:
-//! up to 8 N·m·s/rad on a G1 wrist whose inertia is 4·10⁻³ kg·m²), the end stops, and the contact:
+//! [`JointDrive`]), the viscous friction, the Dahl bristle spring (σ0 = Fc/ε, up to 300 N·m/rad
+//! on a G1 wrist whose inertia is 4·10⁻³ kg·m²), the end stops, and the contact:
 //! while the end effector pushes a free object, the engine's force follows the arm's velocity
 //! with the object's mass, `f' ≈ f − (M_c/h)(v' − v)`, so `M_c` enters the step as an added mass.
 //! Solving
-//! `(M + B + h·(K_d + D_f + C_s) + h²·(K_p + K_s) + J_cᵀ M_c J_c) Δ = h·(τ − τ_f − bias) − h²·(K_p + K_s) q̇`
+//! `(M + B + h·(K_d + D_v + C_s) + h²·(K_p + K_s + K_b) + J_cᵀ M_c J_c) Δ = h·(τ − τ_f − bias) − h²·(K_p + K_s) q̇`
 //! keeps the light wrist joints and the contact stable at 1 kHz, where an explicit step is not.
 //! `bias = c + g − J_tipᵀ w` comes from RNEA of the plant model with the scene's wrench `w`.
 
-use copre_robot::math::{DMatrix, DVector, Matrix3, Vector3};
+use copre_robot::math::{Isometry3, Matrix3, Vector3};
 use copre_robot::{Chain, Wrench};
 
 use crate::friction::FrictionModel;
+use crate::kernel::{ChainKernel, Frames, KERNEL_MAX_DOF};
 use crate::motor::JointDrive;
 use crate::{Error, Result};
+
+/// Solves `A x = b` in place for a symmetric positive definite row-major `n × n` matrix `a`
+/// (overwritten by its Cholesky factor); `false` if `a` is not positive definite.
+fn cholesky_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut x = a[i * n + j];
+            for k in 0..j {
+                x -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = x / d;
+        }
+    }
+    for i in 0..n {
+        let mut x = b[i];
+        for k in 0..i {
+            x -= a[i * n + k] * b[k];
+        }
+        b[i] = x / a[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut x = b[i];
+        for k in i + 1..n {
+            x -= a[k * n + i] * b[k];
+        }
+        b[i] = x / a[i * n + i];
+    }
+    true
+}
+
+/// The Dahl model's presliding displacement ε, rad (see the module docs).
+pub const PRESLIDING_RAD: f64 = 1.0e-3;
 
 /// Stiffness of the mechanical end stops beyond the URDF limits, N·m/rad.
 pub const END_STOP_STIFFNESS_NM_RAD: f64 = 400.0;
@@ -56,6 +110,8 @@ impl ContactLoad {
 #[derive(Clone, Debug)]
 pub struct ArmPlant {
     chain: Chain,
+    kernel: ChainKernel,
+    frames: Frames,
     armature_kg_m2: Vec<f64>,
     friction: FrictionModel,
     lower_rad: Vec<f64>,
@@ -63,6 +119,8 @@ pub struct ArmPlant {
     q_rad: Vec<f64>,
     qd_rad_s: Vec<f64>,
     qdd_rad_s2: Vec<f64>,
+    /// Dahl bristle deflection per joint, rad (|z| ≤ ε).
+    bristle_rad: Vec<f64>,
     t_secs: f64,
 }
 
@@ -90,7 +148,11 @@ impl ArmPlant {
             }
         }
         let limits = chain.limits();
+        let kernel = ChainKernel::new(&chain)?;
+        let frames = kernel.frames(q_rad);
         Ok(Self {
+            kernel,
+            frames,
             lower_rad: limits.joints.iter().map(|j| j.lower_rad).collect(),
             upper_rad: limits.joints.iter().map(|j| j.upper_rad).collect(),
             chain,
@@ -99,6 +161,7 @@ impl ArmPlant {
             q_rad: q_rad.to_vec(),
             qd_rad_s: vec![0.0; n],
             qdd_rad_s2: vec![0.0; n],
+            bristle_rad: vec![0.0; n],
             t_secs: 0.0,
         })
     }
@@ -138,6 +201,35 @@ impl ArmPlant {
         self.t_secs
     }
 
+    /// Sets the presliding state of each joint as a fraction of ε in [−1, 1] (values outside are
+    /// clamped): the friction torque each joint holds at rest, as a fraction of its Coulomb level.
+    pub fn set_presliding_state(&mut self, fractions: &[f64]) {
+        for (z, f) in self.bristle_rad.iter_mut().zip(fractions) {
+            *z = f.clamp(-1.0, 1.0) * PRESLIDING_RAD;
+        }
+    }
+
+    /// The Coulomb friction torque each joint holds now (the Dahl state), N·m.
+    pub fn coulomb_torques_nm(&self) -> Vec<f64> {
+        let s = self.friction.drift().scale(self.t_secs);
+        self.friction
+            .joints()
+            .iter()
+            .zip(&self.bristle_rad)
+            .map(|(f, z)| s * f.coulomb_nm * z / PRESLIDING_RAD)
+            .collect()
+    }
+
+    /// The tip pose at the current position (base frame).
+    pub fn tip_pose(&self) -> Isometry3 {
+        self.kernel.tip_pose(&self.frames)
+    }
+
+    /// The pose of moving body `i` at the current position (base frame).
+    pub fn link_pose(&self, i: usize) -> Isometry3 {
+        self.kernel.link_pose(&self.frames, i)
+    }
+
     /// Advances by `h_secs` under the motor `drives` (one per joint), `gravity` (m/s², base
     /// frame) and the scene's `contact`. Fails if `drives` has the wrong length or the step's
     /// matrix is not positive definite (a degenerate model).
@@ -161,20 +253,27 @@ impl ArmPlant {
         let has_contact = contact.wrench.force_n.norm_squared() > 0.0
             || contact.wrench.torque_nm.norm_squared() > 0.0;
         let wrench = has_contact.then_some(&contact.wrench);
-        let zero = [0.0; copre_robot::MAX_DOF];
-        let mut bias = [0.0; copre_robot::MAX_DOF];
-        self.chain
-            .rnea_into(q, qd, &zero[..n], gravity, wrench, &mut bias[..n]);
-        let mut a = self.chain.mass_matrix(q);
-        let mut rhs = DVector::zeros(n);
+        let mut bias = [0.0; KERNEL_MAX_DOF];
+        self.kernel
+            .bias(&self.frames, qd, gravity, wrench, &mut bias[..n]);
+        let mut a = [0.0; KERNEL_MAX_DOF * KERNEL_MAX_DOF];
+        self.kernel.mass_matrix(&self.frames, &mut a[..n * n]);
+        let mut rhs = [0.0; KERNEL_MAX_DOF];
         let scale = self.friction.drift().scale(self.t_secs);
+        let mut bristle_div = [1.0; KERNEL_MAX_DOF];
         for j in 0..n {
             let fj = &self.friction.joints()[j];
             let v = qd[j];
-            let th = (fj.tanh_slope_s_rad * v).tanh();
-            let tau_f = scale * (fj.coulomb_nm * th + fj.viscous_nm_s_rad * v) + fj.offset_nm;
-            let d_f = scale
-                * (fj.coulomb_nm * fj.tanh_slope_s_rad * (1.0 - th * th) + fj.viscous_nm_s_rad);
+            // Dahl: z' = (z + h v') / d with d = 1 + h|v|/ε, so τ_c' = σ0 (z + h v + h Δ) / d.
+            let sigma0 = scale * fj.coulomb_nm / PRESLIDING_RAD;
+            let d = 1.0 + h_secs * v.abs() / PRESLIDING_RAD;
+            bristle_div[j] = d;
+            let z_pred = self.bristle_rad[j] + h_secs * v;
+            let tau_f = sigma0 * z_pred / d + scale * fj.viscous_nm_s_rad * v + fj.offset_nm;
+            // Implicit parts: the viscous slope (damping) and the bristle spring (stiffness σ0/d,
+            // entering like the motors' kp below through `k`).
+            let d_f = scale * fj.viscous_nm_s_rad;
+            let k_bristle = sigma0 / d;
             // End stops: a stiff spring and damper beyond the limits.
             let over = if q[j] > self.upper_rad[j] {
                 q[j] - self.upper_rad[j]
@@ -189,30 +288,46 @@ impl ArmPlant {
                 (0.0, 0.0)
             };
             let tau_stop = -k_s * over - c_s * v;
-            let d = &drives[j];
-            let k = d.stiffness_nm_rad + k_s;
-            a[(j, j)] += self.armature_kg_m2[j]
-                + h_secs * (d.damping_nm_s_rad + d_f + c_s)
-                + h_secs * h_secs * k;
-            rhs[j] = h_secs * (d.tau_nm + tau_stop - tau_f - bias[j]) - h_secs * h_secs * k * v;
+            let dr = &drives[j];
+            let k = dr.stiffness_nm_rad + k_s;
+            a[j * n + j] += self.armature_kg_m2[j]
+                + h_secs * (dr.damping_nm_s_rad + d_f + c_s)
+                + h_secs * h_secs * (k + k_bristle);
+            // The bristle's h·v term is already in `tau_f` (z_pred); only Δ is implicit for it.
+            rhs[j] = h_secs * (dr.tau_nm + tau_stop - tau_f - bias[j]) - h_secs * h_secs * k * v;
         }
         if has_contact && contact.inertia_kg.norm_squared() > 0.0 {
-            let jc = self.chain.jacobian_at(q, &contact.point_in_tip_m);
-            let jv = jc.fixed_rows::<3>(0);
-            let added: DMatrix = jv.transpose() * contact.inertia_kg * jv;
-            a += added;
+            let mut jv = [0.0; 3 * KERNEL_MAX_DOF];
+            self.kernel.jacobian_translational(
+                &self.frames,
+                &contact.point_in_tip_m,
+                &mut jv[..3 * n],
+            );
+            let m = &contact.inertia_kg;
+            for i in 0..n {
+                let ji = Vector3::new(jv[3 * i], jv[3 * i + 1], jv[3 * i + 2]);
+                let mji = m * ji;
+                for j in 0..n {
+                    let jj = Vector3::new(jv[3 * j], jv[3 * j + 1], jv[3 * j + 2]);
+                    a[i * n + j] += jj.dot(&mji);
+                }
+            }
         }
-        let chol = a.cholesky().ok_or(Error::InvalidParameter {
-            name: "plant step matrix",
-            value: f64::NAN,
-            expected: "a positive definite mass matrix",
-        })?;
-        let dqd = chol.solve(&rhs);
+        if !cholesky_solve(&mut a[..n * n], n, &mut rhs[..n]) {
+            return Err(Error::InvalidParameter {
+                name: "plant step matrix",
+                value: f64::NAN,
+                expected: "a positive definite mass matrix",
+            });
+        }
         for j in 0..n {
-            self.qdd_rad_s2[j] = dqd[j] / h_secs;
-            self.qd_rad_s[j] += dqd[j];
+            self.qdd_rad_s2[j] = rhs[j] / h_secs;
+            self.qd_rad_s[j] += rhs[j];
             self.q_rad[j] += h_secs * self.qd_rad_s[j];
+            let z = (self.bristle_rad[j] + h_secs * self.qd_rad_s[j]) / bristle_div[j];
+            self.bristle_rad[j] = z.clamp(-PRESLIDING_RAD, PRESLIDING_RAD);
         }
+        self.frames = self.kernel.frames(&self.q_rad);
         self.t_secs += h_secs;
         Ok(())
     }
@@ -251,25 +366,30 @@ mod tests {
     #[test]
     fn a_passive_arm_conserves_energy_over_a_short_swing() {
         // No motors, no friction: total energy drifts by the integrator only (semi-implicit
-        // Euler is symplectic for the explicit part; at 1 kHz the drift over 0.5 s is < 1 %).
+        // Euler is symplectic for the explicit part; at 1 kHz the drift over 0.25 s is < 1 %).
         let chain = arx_l5().unwrap();
         let n = chain.dof();
         let q0 = [0.0, 1.0, 1.2, 0.3, 0.2, 0.1];
         let mut p = ArmPlant::new(chain.clone(), vec![0.0; n], frictionless(n), &q0).unwrap();
         let g = Vector3::new(0.0, 0.0, -9.81);
         let energy = |p: &ArmPlant| {
-            p.chain().kinetic_energy(p.q_rad(), p.qd_rad_s()) + p.chain().potential_energy(p.q_rad(), &g)
+            p.chain().kinetic_energy(p.q_rad(), p.qd_rad_s())
+                + p.chain().potential_energy(p.q_rad(), &g)
         };
         let e0 = energy(&p);
         let drives = vec![JointDrive::ZERO; n];
         let mut max_ke: f64 = 0.0;
-        for _ in 0..500 {
+        // 0.25 s: the swing reaches no end stop yet.
+        for _ in 0..250 {
             p.step(&drives, &g, &ContactLoad::none(), 0.001).unwrap();
             max_ke = max_ke.max(p.chain().kinetic_energy(p.q_rad(), p.qd_rad_s()));
         }
         let drift = (energy(&p) - e0).abs();
         assert!(max_ke > 0.1, "the arm must swing ({max_ke} J)");
-        assert!(drift < 0.01 * max_ke, "energy drift {drift} J of {max_ke} J");
+        assert!(
+            drift < 0.01 * max_ke,
+            "energy drift {drift} J of {max_ke} J"
+        );
     }
 
     #[test]
@@ -304,7 +424,57 @@ mod tests {
         }
         // Within friction/kp of the target (Coulomb ≤ 0.14 N·m, offset ≤ 0.02: < 1 mrad).
         assert!((p.q_rad()[5] - 0.5).abs() < 2e-3, "{:?}", p.q_rad());
-        assert!(p.qd_rad_s().iter().all(|v| v.abs() < 1e-3), "{:?}", p.qd_rad_s());
+        assert!(
+            p.qd_rad_s().iter().all(|v| v.abs() < 1e-3),
+            "{:?}",
+            p.qd_rad_s()
+        );
+    }
+
+    #[test]
+    fn exact_gravity_feed_forward_holds_every_joint() {
+        // MIT-style PD around q0 with the plant's own gravity as feed-forward: the only error left
+        // is friction's offset over kp (< 1 mrad).
+        let chain = copre_robot::models::arx_l5_official().unwrap();
+        let n = chain.dof();
+        let q0 = [0.0, 0.88, 0.66, -1.08, 0.0, 0.0];
+        let g = Vector3::new(0.0, 0.0, -9.81);
+        let ff = chain.gravity_torques(&q0, &g);
+        let mut p = ArmPlant::new(
+            chain,
+            crate::sim_arm::armature_kg_m2(RobotKind::Arx),
+            FrictionModel::sample(RobotKind::Arx, 3),
+            &q0,
+        )
+        .unwrap();
+        let kp = [80.0, 70.0, 70.0, 12.7, 12.7, 8.5];
+        let kd = [2.0, 2.0, 2.0, 0.42, 0.42, 0.3];
+        for _ in 0..3000 {
+            let drives: Vec<JointDrive> = (0..n)
+                .map(|j| JointDrive {
+                    tau_nm: kp[j] * (q0[j] - p.q_rad()[j]) - kd[j] * p.qd_rad_s()[j] + ff[j],
+                    stiffness_nm_rad: kp[j],
+                    damping_nm_s_rad: kd[j],
+                })
+                .collect();
+            p.step(&drives, &g, &ContactLoad::none(), 0.001).unwrap();
+        }
+        for (j, (q, want)) in p.q_rad().iter().zip(q0).enumerate() {
+            assert!((q - want).abs() < 5e-3, "joint {j}: {:?}", p.q_rad());
+        }
+    }
+
+    #[test]
+    fn small_cholesky_solves_a_known_system() {
+        // A = [[4, 2, 0], [2, 5, 1], [0, 1, 3]], x = [1, −1, 2] → b = A x = [2, −1, 5].
+        let mut a = [4.0, 2.0, 0.0, 2.0, 5.0, 1.0, 0.0, 1.0, 3.0];
+        let mut b = [2.0, -1.0, 5.0];
+        assert!(cholesky_solve(&mut a, 3, &mut b));
+        for (x, want) in b.iter().zip([1.0, -1.0, 2.0]) {
+            assert!((x - want).abs() < 1e-12, "{b:?}");
+        }
+        let mut not_pd = [1.0, 2.0, 2.0, 1.0];
+        assert!(!cholesky_solve(&mut not_pd, 2, &mut [1.0, 1.0]));
     }
 
     #[test]
@@ -321,8 +491,14 @@ mod tests {
         }
         let lim = p.chain().limits();
         for (q, l) in p.q_rad().iter().zip(&lim.joints) {
-            assert!(*q > l.lower_rad - 0.1 && *q < l.upper_rad + 0.1, "{q} vs {l:?}");
+            assert!(
+                *q > l.lower_rad - 0.1 && *q < l.upper_rad + 0.1,
+                "{q} vs {l:?}"
+            );
         }
-        assert!(p.step(&drives[..3], &g, &ContactLoad::none(), 0.001).is_err());
+        assert!(
+            p.step(&drives[..3], &g, &ContactLoad::none(), 0.001)
+                .is_err()
+        );
     }
 }

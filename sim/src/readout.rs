@@ -12,6 +12,13 @@
 //! The noise level is not published for any of these motors (robots.md §3.5). The default,
 //! σ = 0.02 field units (2.3 LSB; 0.02 N·m on a J4340, 0.0085 N·m on a J4310), is an assumption.
 //!
+//! # Per-run offset
+//! A motor driver zeroes its current sensors when it powers up; what is left is an offset that
+//! differs from one power cycle (one run) to the next. Each run draws one per joint, uniform in
+//! ±0.05 field units (ARX: ±0.05 N·m on a J4340, ±0.021 N·m on a J4310) or ±0.03 N·m (G1), from
+//! its [`Stream::ReadoutOffset`] stream ([`ArxReadout::with_noise_seed`]); an instance built
+//! without a run seed has none. The magnitudes are assumptions (no source gives them).
+//!
 //! # G1 (robots.md §2.4)
 //! `tau_est` is an `f32` with no fixed quantisation: `g·τ + noise`, with `g` seeded (1 ± 10 %)
 //! and σ = 0.03 N·m by default (assumed); `q` and `dq` are `f32`.
@@ -35,18 +42,22 @@ pub struct ReadoutConfig {
     pub gain_spread: f64,
     /// Noise standard deviation: ARX in torque-field units, G1 in N·m.
     pub noise_sigma: f64,
+    /// Half-width of the uniform per-run offset: ARX in torque-field units, G1 in N·m.
+    pub offset_spread: f64,
 }
 
 impl ReadoutConfig {
-    /// The ARX default: ±10 % gain, σ = 0.02 field units.
+    /// The ARX default: ±10 % gain, σ = 0.02 field units, ±0.05 field units of per-run offset.
     pub const ARX: Self = Self {
         gain_spread: 0.10,
         noise_sigma: 0.02,
+        offset_spread: 0.05,
     };
-    /// The G1 default: ±10 % gain, σ = 0.03 N·m.
+    /// The G1 default: ±10 % gain, σ = 0.03 N·m, ±0.03 N·m of per-run offset.
     pub const G1: Self = Self {
         gain_spread: 0.10,
         noise_sigma: 0.03,
+        offset_spread: 0.03,
     };
 }
 
@@ -56,6 +67,13 @@ fn check_config(config: &ReadoutConfig) -> Result<()> {
             name: "gain_spread",
             value: config.gain_spread,
             expected: "a fraction in [0, 1)",
+        });
+    }
+    if !(config.offset_spread.is_finite() && config.offset_spread >= 0.0) {
+        return Err(Error::InvalidParameter {
+            name: "offset_spread",
+            value: config.offset_spread,
+            expected: "a finite value ≥ 0",
         });
     }
     if !(config.noise_sigma.is_finite() && config.noise_sigma >= 0.0) {
@@ -77,6 +95,20 @@ fn draw_gains(dof: usize, spread: f64, seed: u64) -> Vec<f64> {
                 1.0 + rng.random_range(-spread..=spread)
             } else {
                 1.0
+            }
+        })
+        .collect()
+}
+
+/// Per-joint offsets `U(−spread, spread)` from the run's offset stream.
+fn draw_offsets(dof: usize, spread: f64, run_seed: u64) -> Vec<f64> {
+    let mut rng = stream_rng(run_seed, Stream::ReadoutOffset);
+    (0..dof)
+        .map(|_| {
+            if spread > 0.0 {
+                rng.random_range(-spread..=spread)
+            } else {
+                0.0
             }
         })
         .collect()
@@ -107,6 +139,8 @@ pub struct ArxReadout {
     motor_ids: Vec<u8>,
     gains: Vec<f64>,
     noise_sigma: f64,
+    offset_spread: f64,
+    offsets: Vec<f64>,
     rng: ChaCha8Rng,
 }
 
@@ -142,6 +176,8 @@ impl ArxReadout {
             motor_ids: motor_ids.to_vec(),
             gains: draw_gains(kinds.len(), config.gain_spread, seed),
             noise_sigma: config.noise_sigma,
+            offset_spread: config.offset_spread,
+            offsets: vec![0.0; kinds.len()],
             rng: stream_rng(seed, Stream::ReadoutNoise),
         }
     }
@@ -161,11 +197,18 @@ impl ArxReadout {
         &self.gains
     }
 
-    /// The same instance (same gains) with its noise drawn from the run `run_seed`'s
-    /// [`Stream::ReadoutNoise`] stream, so that runs of one robot differ in noise only.
+    /// The same instance (same gains) in the run `run_seed`: noise from its
+    /// [`Stream::ReadoutNoise`] stream and per-joint offsets from its [`Stream::ReadoutOffset`]
+    /// stream, so that runs of one robot differ in noise and offsets only.
     pub fn with_noise_seed(mut self, run_seed: u64) -> Self {
         self.rng = stream_rng(run_seed, Stream::ReadoutNoise);
+        self.offsets = draw_offsets(self.kinds.len(), self.offset_spread, run_seed);
         self
+    }
+
+    /// This run's per-joint offsets, field units.
+    pub fn offsets(&self) -> &[f64] {
+        &self.offsets
     }
 
     /// Number of joints.
@@ -185,6 +228,7 @@ impl ArxReadout {
         let kind = self.kinds[joint];
         let ranges = kind.ranges();
         let field = tau_nm * self.gains[joint] / f64::from(kind.sdk_command_factor())
+            + self.offsets[joint]
             + gaussian(&mut self.rng, self.noise_sigma);
         if kind.is_damiao() {
             pack_dm_feedback(
@@ -273,6 +317,8 @@ impl ArxReadout {
 pub struct G1Readout {
     gains: Vec<f64>,
     noise_sigma: f64,
+    offset_spread: f64,
+    offsets: Vec<f64>,
     rng: ChaCha8Rng,
 }
 
@@ -283,6 +329,8 @@ impl G1Readout {
         Ok(Self {
             gains: draw_gains(dof, config.gain_spread, seed),
             noise_sigma: config.noise_sigma,
+            offset_spread: config.offset_spread,
+            offsets: vec![0.0; dof],
             rng: stream_rng(seed, Stream::ReadoutNoise),
         })
     }
@@ -292,11 +340,17 @@ impl G1Readout {
         &self.gains
     }
 
-    /// The same instance (same gains) with its noise drawn from the run `run_seed`'s
-    /// [`Stream::ReadoutNoise`] stream.
+    /// The same instance (same gains) in the run `run_seed`: noise and per-joint offsets (N·m)
+    /// from its streams.
     pub fn with_noise_seed(mut self, run_seed: u64) -> Self {
         self.rng = stream_rng(run_seed, Stream::ReadoutNoise);
+        self.offsets = draw_offsets(self.gains.len(), self.offset_spread, run_seed);
         self
+    }
+
+    /// This run's per-joint offsets, N·m.
+    pub fn offsets(&self) -> &[f64] {
+        &self.offsets
     }
 
     /// The `LowState` joint state at `t_secs`: `q`, `dq` and `tau_est` as `f32`.
@@ -313,7 +367,11 @@ impl G1Readout {
         check_len("tau_nm", n, tau_nm.len())?;
         let f = |x: f64| f64::from(x as f32);
         let tau = (0..n)
-            .map(|j| f(self.gains[j] * tau_nm[j] + gaussian(&mut self.rng, self.noise_sigma)))
+            .map(|j| {
+                f(self.gains[j] * tau_nm[j]
+                    + self.offsets[j]
+                    + gaussian(&mut self.rng, self.noise_sigma))
+            })
             .collect();
         Ok(JointState {
             t_secs,
@@ -336,6 +394,7 @@ mod tests {
             &ReadoutConfig {
                 gain_spread: 0.0,
                 noise_sigma: 0.0,
+                offset_spread: 0.0,
             },
             0,
         )
@@ -403,6 +462,7 @@ mod tests {
             &ReadoutConfig {
                 gain_spread: 0.0,
                 noise_sigma: 0.02,
+                offset_spread: 0.0,
             },
             9,
         )
@@ -417,12 +477,43 @@ mod tests {
     }
 
     #[test]
+    fn runs_differ_by_their_offsets_only() {
+        let a = ArxReadout::l5(5).with_noise_seed(100);
+        let b = ArxReadout::l5(5).with_noise_seed(101);
+        assert_eq!(a.gains(), b.gains());
+        assert_ne!(a.offsets(), b.offsets());
+        assert!(a.offsets().iter().all(|o| o.abs() <= 0.05));
+        assert!(ArxReadout::l5(5).offsets().iter().all(|&o| o == 0.0));
+        // The offset shifts a J4340 reading by the offset (factor 1.0), up to one LSB.
+        let mut r = ArxReadout::new(
+            &[MotorKind::DmJ4340],
+            &[1],
+            &ReadoutConfig {
+                gain_spread: 0.0,
+                noise_sigma: 0.0,
+                offset_spread: 0.05,
+            },
+            0,
+        )
+        .unwrap()
+        .with_noise_seed(9);
+        let o = r.offsets()[0];
+        let s = r.read(0.0, &[0.0], &[0.0], &[1.0]).unwrap();
+        assert!(
+            (s.tau_nm[0] - 1.0 - o).abs() < 36.0 / 4095.0,
+            "{} {o}",
+            s.tau_nm[0]
+        );
+    }
+
+    #[test]
     fn g1_reading_is_float_with_gain_and_noise() {
         let mut r = G1Readout::new(
             7,
             &ReadoutConfig {
                 gain_spread: 0.0,
                 noise_sigma: 0.0,
+                offset_spread: 0.0,
             },
             1,
         )

@@ -24,8 +24,11 @@ pub enum Stream {
     Motion = 6,
     /// Per-instance perturbation of the plant model (G1 link masses, hand).
     Plant = 7,
-    /// Per-run thermal state (how long the actuators had been running).
+    /// Per-run thermal state (how long the actuators had been running) and gearbox friction
+    /// state.
     RunThermal = 8,
+    /// Per-run current-sensor offsets.
+    ReadoutOffset = 9,
 }
 
 /// A seed for the sub-task `tag` of the run seeded with `seed` (splitmix64 of both), so that

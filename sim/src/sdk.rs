@@ -9,8 +9,10 @@
 //!    otherwise it is reset; when it exceeds `over_current_cnt_max` (20), i.e. on the **21st**
 //!    consecutive cycle over the limit (42 ms), the controller enters damping. A position beyond
 //!    the limits by more than π, or a torque above 100 × its limit, enters damping at once.
-//! 2. The target: the user's command, interpolated linearly from the output at the time it was
-//!    set to the command at its timestamp (a timestamp not in the future applies at once).
+//! 2. The target: the user's command, interpolated linearly from where the interpolation was
+//!    when it was set (its position the output's, its velocity and feed-forward the interpolated
+//!    user values, gravity compensation excluded, as arx5-sdk's interpolator keeps them) to the
+//!    command at its timestamp (a timestamp not in the future applies at once).
 //! 3. Position: clipped to `[pos_min, pos_max]`; where `kp > 0` rate-limited against the previous
 //!    output, `|Δq_cmd| ≤ joint_vel_max · dt`; where `kp = 0` replaced by the measured position.
 //! 4. Torque: feed-forward plus gravity compensation, clipped to `±joint_torque_max`.
@@ -277,7 +279,16 @@ impl ArxSdk {
                 });
             }
         }
-        self.from = self.output.clone();
+        // Start from the interpolator's own state: the output position (clipped and
+        // rate-limited), but the user-level velocity and feed-forward, without the gravity
+        // compensation the output carries (starting from the output's torque would add gravity
+        // twice at the start of every interpolation).
+        let current = self.interpolated_target();
+        self.from = SdkCommand {
+            q_rad: self.output.q_rad.clone(),
+            qd_rad_s: current.qd_rad_s,
+            tau_ff_nm: current.tau_ff_nm,
+        };
         self.from_t_secs = self.t_secs;
         self.target = cmd.clone();
         self.target_t_secs = t_target_secs.unwrap_or(self.t_secs).max(self.t_secs);
@@ -502,6 +513,38 @@ mod tests {
         // Gravity 50 N·m on joint 2 is clipped to its 40 N·m limit.
         assert_eq!(sp[1].tau_ff_nm, 40.0);
         assert_eq!(sp[2].tau_ff_nm, -2.0);
+    }
+
+    /// Regression: a new command started its interpolation from the output's torque, which
+    /// includes the gravity compensation, so every command of a stream re-added gravity at the
+    /// start of its period (up to twice the holding torque, 2.5 N·m too much on average at the
+    /// L5's elbow) and the arm rose 15 mm under a hold.
+    #[test]
+    fn repeated_hold_commands_keep_the_gravity_feed_forward() {
+        let q0 = [0.0, 0.9, 0.7, -1.0, 0.0, 0.0];
+        let mut sdk = ArxSdk::new(ArxSdkConfig::l5(), &q0).unwrap();
+        let hold = SdkCommand {
+            q_rad: q0.to_vec(),
+            qd_rad_s: vec![0.0; 6],
+            tau_ff_nm: vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.2],
+        };
+        let r = reading(&q0, &[0.0; 6]);
+        let gravity = [0.0, -0.7, 5.0, 0.6, 0.0, 0.0];
+        for k in 0..200 {
+            if k % 16 == 0 {
+                sdk.set_command(&hold, Some(sdk.t_secs() + 0.032)).unwrap();
+            }
+            let sp = sdk.step(&r, &gravity).unwrap();
+            if k >= 16 {
+                for j in 0..6 {
+                    assert!(
+                        (sp[j].tau_ff_nm - gravity[j] - hold.tau_ff_nm[j]).abs() < 1e-12,
+                        "cycle {k} joint {j}: {}",
+                        sp[j].tau_ff_nm
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -127,7 +127,10 @@ mod tests {
                 assert!((gb.norm() - 9.81).abs() < 1e-9);
                 max_tilt = max_tilt.max((gb.z / -9.81).clamp(-1.0, 1.0).acos());
             }
-            assert!(max_tilt > 0.1f64.to_radians() && max_tilt < 2.2f64.to_radians(), "{max_tilt}");
+            assert!(
+                max_tilt > 0.1f64.to_radians() && max_tilt < 2.2f64.to_radians(),
+                "{max_tilt}"
+            );
         }
         assert_eq!(TorsoSway::sample(3), TorsoSway::sample(3));
         assert_ne!(TorsoSway::sample(3), TorsoSway::sample(4));

@@ -1,12 +1,16 @@
 //! `copre sim ...`: the simulator's commands.
 
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Instant;
 
 use anyhow::Context;
 use clap::{Subcommand, ValueEnum};
-use copre_sim::bench::push_scene;
+use copre_sim::bench::{full_loop, push_scene};
 use copre_sim::gauge::{GaugeConfig, measure};
-use copre_sim::{EeShape, RobotKind, SceneConfig, paper_stacks};
+use copre_sim::protocol::{Profile, RecordConfig, prepare_output_dir, record};
+use copre_sim::stats::protocol_stats;
+use copre_sim::{EeShape, RobotKind, SceneConfig, SimArmConfig, paper_stacks};
 
 /// The robot a simulation models.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -26,6 +30,24 @@ impl From<RobotArg> for RobotKind {
     }
 }
 
+/// How much of the protocol `copre sim record` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ProfileArg {
+    /// The paper's protocol (ARX: 93 files, 23 simulated minutes; G1: 96 files, 24 minutes).
+    Paper,
+    /// One repeat per role and speed, 15 s broad runs, five contact trials (for CI).
+    Quick,
+}
+
+impl From<ProfileArg> for Profile {
+    fn from(p: ProfileArg) -> Self {
+        match p {
+            ProfileArg::Paper => Profile::Paper,
+            ProfileArg::Quick => Profile::Quick,
+        }
+    }
+}
+
 /// Subcommands of `copre sim`.
 #[derive(Debug, Subcommand)]
 pub enum SimCommand {
@@ -40,19 +62,57 @@ pub enum SimCommand {
         #[arg(long, default_value_t = 0.005)]
         speed_m_s: f64,
     },
-    /// Time the push scene (2 s trials: table, a 930 g stack, the end effector closing a 20 mm gap
-    /// and pushing at 0.04 m/s, 1 kHz, wrench read every step) on one thread and print the wall
-    /// time per step and the real-time factor.
+    /// Time, on one thread: the push scene alone (2 s trials: table, a 930 g stack, the end
+    /// effector closing a 20 mm gap and pushing at 0.04 m/s, 1 kHz, wrench read every step), and
+    /// the full push loop (arm plant, motors, controller, engine, readout, user loop with IK:
+    /// contact trials with the 930 g stack at 0.04 m/s). With `--protocol`, also the wall time of
+    /// recording the robot's whole paper protocol into a temporary folder.
     Bench {
-        /// Whose end-effector shape pushes.
+        /// Which robot.
         #[arg(long, value_enum, default_value = "arx")]
         robot: RobotArg,
-        /// Simulated seconds.
+        /// Simulated seconds of the scene-only benchmark.
         #[arg(long, default_value_t = 10.0)]
         seconds: f64,
         /// rapier solver iterations (substeps).
-        #[arg(long, default_value_t = 4)]
+        #[arg(long, default_value_t = 2)]
         solver_iterations: usize,
+        /// Contact trials of the full-loop benchmark (about 7 s each).
+        #[arg(long, default_value_t = 5)]
+        loop_trials: usize,
+        /// Also time recording the whole paper protocol.
+        #[arg(long)]
+        protocol: bool,
+        /// Worker threads for `--protocol`.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+    },
+    /// Record the paper's data protocol as MCAP files and a `manifest.json` naming each file's
+    /// role (train, validation, calibration, heldout_task, heldout_broad, crossfit, contact),
+    /// kind, stack and speed. The manifest is written last, atomically.
+    Record {
+        /// Which robot.
+        #[arg(long, value_enum)]
+        robot: RobotArg,
+        /// Output folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// The robot instance's seed (friction, readout gains, plant perturbation; each run's
+        /// seed is derived from it).
+        #[arg(long, default_value_t = 7)]
+        seed: u64,
+        /// How much to record.
+        #[arg(long, value_enum, default_value = "paper")]
+        profile: ProfileArg,
+        /// Worker threads (the files do not depend on it).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
+    /// For each stack of a recorded protocol, print the contact-induced joint-torque change
+    /// against the contact-free variability of the torque around the nominal model's prediction.
+    Stats {
+        /// A folder written by `copre sim record`.
+        dir: PathBuf,
     },
 }
 
@@ -64,8 +124,142 @@ pub fn run(cmd: SimCommand) -> anyhow::Result<ExitCode> {
             robot,
             seconds,
             solver_iterations,
-        } => bench(robot.into(), seconds, solver_iterations),
+            loop_trials,
+            protocol,
+            jobs,
+        } => bench(
+            robot.into(),
+            seconds,
+            solver_iterations,
+            loop_trials,
+            protocol.then_some(jobs),
+        ),
+        SimCommand::Record {
+            robot,
+            out,
+            seed,
+            profile,
+            jobs,
+        } => record_cmd(robot.into(), &out, seed, profile.into(), jobs),
+        SimCommand::Stats { dir } => stats_cmd(&dir),
     }
+}
+
+fn default_jobs() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .min(8)
+}
+
+fn record_cmd(
+    robot: RobotKind,
+    out: &Path,
+    seed: u64,
+    profile: Profile,
+    jobs: Option<usize>,
+) -> anyhow::Result<ExitCode> {
+    let jobs = jobs.unwrap_or_else(default_jobs);
+    if !(1..=64).contains(&jobs) {
+        return Err(crate::usage(anyhow::anyhow!(
+            "--jobs must be in 1..=64, got {jobs}"
+        )));
+    }
+    prepare_output_dir(out)
+        .map_err(crate::usage)
+        .with_context(|| format!("output folder {}", out.display()))?;
+    let config = RecordConfig {
+        robot,
+        seed,
+        profile,
+        scene: SimArmConfig::new(robot, 0, 0, Vec::new()).scene,
+        jobs,
+        producer: format!(
+            "copre sim record {} --robot {} --seed {seed} --profile {}",
+            env!("CARGO_PKG_VERSION"),
+            robot.name(),
+            profile.name()
+        ),
+    };
+    let start = Instant::now();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let manifest = record(&config, out, &|e| {
+        let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if k.is_multiple_of(10) {
+            eprintln!("recorded {k} files (latest {})", e.file);
+        }
+    })
+    .with_context(|| format!("recording into {}", out.display()))?;
+    let sim: f64 = manifest.files.iter().map(|e| e.duration_secs).sum();
+    let wall = start.elapsed().as_secs_f64();
+    println!(
+        "recorded {} files ({:.0} simulated s) into {} in {wall:.1} s with {jobs} thread(s); manifest {}",
+        manifest.files.len(),
+        sim,
+        out.display(),
+        out.join(copre_sim::protocol::MANIFEST_FILE).display()
+    );
+    let worst = manifest
+        .files
+        .iter()
+        .filter(|e| e.kind != copre_sim::protocol::RunKind::Contact)
+        .map(|e| e.min_table_clearance_m)
+        .fold(f64::INFINITY, f64::min);
+    println!(
+        "contact-free runs: lowest point {:.1} mm above the table",
+        worst * 1e3
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn stats_cmd(dir: &Path) -> anyhow::Result<ExitCode> {
+    let s = protocol_stats(dir).map_err(crate::usage)?;
+    println!(
+        "{}: contact-free residual τ − RNEA_nominal(q, q̇, q̈) over {} samples",
+        s.robot, s.contact_free_samples
+    );
+    println!(
+        "{:<28} {:>10} {:>10} {:>10}",
+        "joint", "mean_nm", "sd_task_nm", "sd_all_nm"
+    );
+    for (j, name) in s.joint_names.iter().enumerate() {
+        println!(
+            "{:<28} {:>10.4} {:>10.4} {:>10.4}",
+            name, s.mean_task_nm[j], s.sigma_task_nm[j], s.sigma_all_nm[j]
+        );
+    }
+    println!(
+        "{:<12} {:>7} {:>7} {:>8} {:<28} {:>10} {:>11} {:>7} {:>10}",
+        "stack",
+        "f_ref_n",
+        "trials",
+        "push_n",
+        "most affected joint",
+        "change_nm",
+        "expected_nm",
+        "ratio",
+        "ratio_task"
+    );
+    for st in &s.stacks {
+        println!(
+            "{:<12} {:>7.1} {:>7} {:>8.3} {:<28} {:>10.4} {:>11.4} {:>7.2} {:>10.2}",
+            st.stack,
+            st.f_ref_n,
+            st.trials,
+            st.push_force_n,
+            s.joint_names.get(st.joint).map_or("?", String::as_str),
+            st.change_nm[st.joint],
+            st.expected_nm[st.joint],
+            st.ratio,
+            st.ratio_task
+        );
+    }
+    println!(
+        "ratio = mean |Δτ| over the steady push (vs the same-speed task-matched twin) on the most \
+         affected joint / its residual sd over all contact-free runs (ratio_task: over the \
+         task-matched runs only); expected = |Jᵀ f| from the engine's force"
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 fn gauge(robot: RobotKind, speed_m_s: f64) -> anyhow::Result<ExitCode> {
@@ -131,7 +325,18 @@ fn gauge(robot: RobotKind, speed_m_s: f64) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn bench(robot: RobotKind, seconds: f64, solver_iterations: usize) -> anyhow::Result<ExitCode> {
+fn bench(
+    robot: RobotKind,
+    seconds: f64,
+    solver_iterations: usize,
+    loop_trials: usize,
+    protocol_jobs: Option<usize>,
+) -> anyhow::Result<ExitCode> {
+    if !(1..=1000).contains(&loop_trials) {
+        return Err(crate::usage(anyhow::anyhow!(
+            "--loop-trials must be in 1..=1000, got {loop_trials}"
+        )));
+    }
     if !(seconds.is_finite() && seconds > 0.0 && seconds <= 3600.0) {
         return Err(crate::usage(anyhow::anyhow!(
             "--seconds must be in (0, 3600], got {seconds}"
@@ -162,5 +367,98 @@ fn bench(robot: RobotKind, seconds: f64, solver_iterations: usize) -> anyhow::Re
         r.us_per_step(),
         r.real_time_factor()
     );
+    let l = full_loop(robot, stack, 0.04, loop_trials, &config)?;
+    println!(
+        "full loop ({}, {} trials pushing {} at 0.04 m/s): {:.1} s simulated in {:.3} s wall: \
+         real-time factor {:.0}× (engine ran {} of {} steps; mean push {:.2} N)",
+        robot.name(),
+        l.trials,
+        stack.name,
+        l.sim_secs,
+        l.wall_secs,
+        l.real_time_factor(),
+        l.engine_steps,
+        l.steps,
+        l.push_force_n
+    );
+    if let Some(jobs) = protocol_jobs {
+        if !(1..=64).contains(&jobs) {
+            return Err(crate::usage(anyhow::anyhow!(
+                "--jobs must be in 1..=64, got {jobs}"
+            )));
+        }
+        let dir = std::env::temp_dir().join(format!(
+            "copre-bench-{}-{}",
+            robot.name(),
+            std::process::id()
+        ));
+        let rc = RecordConfig {
+            robot,
+            seed: 7,
+            profile: Profile::Paper,
+            scene: config.clone(),
+            jobs,
+            producer: "copre sim bench".into(),
+        };
+        let start = Instant::now();
+        let m = record(&rc, &dir, &|_| {});
+        let wall = start.elapsed().as_secs_f64();
+        let cleanup = std::fs::remove_dir_all(&dir);
+        let m = m.with_context(|| format!("recording into {}", dir.display()))?;
+        cleanup.with_context(|| format!("removing {}", dir.display()))?;
+        let sim: f64 = m.files.iter().map(|e| e.duration_secs).sum();
+        println!(
+            "paper protocol ({}): {} files, {:.0} s simulated, recorded in {wall:.1} s wall with \
+             {jobs} thread(s) ({:.0}× real time)",
+            robot.name(),
+            m.files.len(),
+            sim,
+            sim / wall.max(1e-9)
+        );
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn is_usage(r: anyhow::Result<ExitCode>) -> bool {
+        matches!(r, Err(e) if e.downcast_ref::<crate::UsageError>().is_some())
+    }
+
+    #[test]
+    fn bad_arguments_and_unwritable_folders_are_usage_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("a-file");
+        std::fs::write(&file, "not a folder").unwrap();
+        // An output folder below a regular file cannot be created.
+        assert!(is_usage(run(SimCommand::Record {
+            robot: RobotArg::Arx,
+            out: file.join("protocol"),
+            seed: 1,
+            profile: ProfileArg::Quick,
+            jobs: Some(1),
+        })));
+        assert!(is_usage(run(SimCommand::Record {
+            robot: RobotArg::G1,
+            out: dir.path().join("x"),
+            seed: 1,
+            profile: ProfileArg::Quick,
+            jobs: Some(0),
+        })));
+        // A folder without a manifest has no statistics.
+        assert!(is_usage(run(SimCommand::Stats {
+            dir: dir.path().to_path_buf(),
+        })));
+        assert!(is_usage(run(SimCommand::Bench {
+            robot: RobotArg::Arx,
+            seconds: 1.0,
+            solver_iterations: 2,
+            loop_trials: 0,
+            protocol: false,
+            jobs: 1,
+        })));
+        assert!(!dir.path().join("x").join("manifest.json").exists());
+    }
 }

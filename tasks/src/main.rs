@@ -2,6 +2,8 @@
 //!
 //! Exit codes: 0 success, 1 the task ran and failed, 2 bad usage or bad input.
 
+mod cmd_bench;
+mod cmd_detect;
 mod cmd_log;
 mod cmd_model;
 mod cmd_sim;
@@ -29,6 +31,15 @@ enum Command {
     /// Simulate the arms and their scenes.
     #[command(subcommand)]
     Sim(cmd_sim::SimCommand),
+    /// Print speed figures.
+    #[command(subcommand)]
+    Bench(cmd_bench::BenchCommand),
+    /// Train the detector's predictor on contact-free recordings.
+    Train(cmd_detect::TrainArgs),
+    /// Calibrate a model's threshold on contact-free recordings.
+    Calibrate(cmd_detect::CalibrateArgs),
+    /// Run a model over a recording: contact events, and optionally a copy with its output.
+    Detect(cmd_detect::DetectArgs),
 }
 
 /// An error that is the user's to fix (bad arguments or a bad input file): exit code 2.
@@ -53,6 +64,10 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Model(cmd) => cmd_model::run(cmd),
         Command::Log(cmd) => cmd_log::run(cmd),
         Command::Sim(cmd) => cmd_sim::run(cmd),
+        Command::Bench(cmd) => cmd_bench::run(cmd),
+        Command::Train(a) => cmd_detect::train(a),
+        Command::Calibrate(a) => cmd_detect::calibrate(a),
+        Command::Detect(a) => cmd_detect::detect(a),
     }
 }
 

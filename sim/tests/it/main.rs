@@ -4,7 +4,9 @@ use copre_sim::gauge::{GaugeConfig, measure};
 use copre_sim::{EeShape, PAPER_SLIDING_RESISTANCE_N, RobotKind, Scene, SceneConfig, paper_stacks};
 use nalgebra::Isometry3;
 
+mod arm;
 mod determinism;
+mod protocol;
 
 /// A stack placed on the table stays put for 1 s: it moves < 0.1 mm horizontally, settles into
 /// rapier's compliant contact by ~0.11 mm vertically within 0.5 s (static contact softness, 60 Hz),

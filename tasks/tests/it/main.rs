@@ -94,4 +94,5 @@ fn bad_link_or_q_exits_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("missing.urdf"));
 }
+mod detect_cli;
 mod log_info;

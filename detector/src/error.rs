@@ -1,0 +1,123 @@
+//! The error type of the detector crate.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in the detector crate. Each variant names what a user must fix.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A model configuration is inconsistent (for example `d_model` not divisible by `heads`).
+    #[error("invalid model configuration: {field}: {message}")]
+    InvalidConfig {
+        /// The offending field.
+        field: &'static str,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A buffer handed to the network has the wrong length for the model's configuration.
+    #[error("{what}: expected {expected} values, got {got}")]
+    DimensionMismatch {
+        /// What the buffer is (for example `xs`).
+        what: &'static str,
+        /// The length the configuration implies.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
+    /// Two parameter sets (a model and its gradients or optimiser state) do not have the same layout.
+    #[error("parameter layout mismatch: {message}")]
+    LayoutMismatch {
+        /// What differs.
+        message: String,
+    },
+    /// No parameter of that name exists in the model.
+    #[error("no parameter named `{name}`")]
+    UnknownParameter {
+        /// The name asked for.
+        name: String,
+    },
+    /// A weights file lacks a tensor the model needs.
+    #[error("{}: tensor `{name}` is missing", path.display())]
+    MissingTensor {
+        /// The weights file.
+        path: PathBuf,
+        /// The tensor's name.
+        name: String,
+    },
+    /// A weights file holds a tensor with a shape the model's configuration does not imply.
+    #[error("{}: tensor `{name}` has shape {got:?}, the model needs {expected:?}", path.display())]
+    MisshapedTensor {
+        /// The weights file.
+        path: PathBuf,
+        /// The tensor's name.
+        name: String,
+        /// The shape the configuration implies.
+        expected: Vec<usize>,
+        /// The shape in the file.
+        got: Vec<usize>,
+    },
+    /// A weights file holds a tensor that is not 32-bit float.
+    #[error("{}: tensor `{name}` is {dtype}, the model needs F32", path.display())]
+    WrongDtype {
+        /// The weights file.
+        path: PathBuf,
+        /// The tensor's name.
+        name: String,
+        /// The dtype in the file.
+        dtype: String,
+    },
+    /// A weights file holds a tensor the model does not have (a different architecture).
+    #[error("{}: tensor `{name}` is not a parameter of this model", path.display())]
+    UnexpectedTensor {
+        /// The weights file.
+        path: PathBuf,
+        /// The tensor's name.
+        name: String,
+    },
+    /// A weights file is not valid safetensors.
+    #[error("{}: not a valid safetensors file: {message}", path.display())]
+    Safetensors {
+        /// The weights file.
+        path: PathBuf,
+        /// What the parser reported.
+        message: String,
+    },
+    /// A recording cannot be used (the robot crate's error, naming the file).
+    #[error(transparent)]
+    Robot(#[from] copre_robot::Error),
+    /// Training, calibration or detection data are unusable (too short, no windows, wrong joints).
+    #[error("{}: {message}", path.display())]
+    Data {
+        /// The recording, manifest or folder.
+        path: PathBuf,
+        /// What is wrong and what to do.
+        message: String,
+    },
+    /// A model folder is incomplete, damaged or does not match what it is used with.
+    #[error("{}: {field}: {message}", path.display())]
+    Artifact {
+        /// The model folder or file.
+        path: PathBuf,
+        /// The field (of config.json) or tensor that is wrong.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A requested variant is not implemented (yet).
+    #[error("unsupported: {what}")]
+    Unsupported {
+        /// What was asked for and why it is refused.
+        what: String,
+    },
+}
+
+/// The result type of the detector crate.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,0 +1,454 @@
+//! The streaming detector: one call per sample, returning the score, the normalised score, f̂
+//! and the decision; and the batch evaluation of a whole run, equal to it sample for sample.
+//!
+//! Per sample t: the residual `r = τ_t − τ̂_t^(H) − b` (N·m), the translational Jacobian J at
+//! the current measured q in the chain's base frame — the world frame for the fixed ARX base
+//! (for the G1 arm, the torso frame) — and the score of the configured aggregation (paper Eq. 5:
+//! ‖f̂‖ of the noise-weighted damped fit). K consecutive scores at or above γ confirm contact; a
+//! lower score resets the decision and the counter.
+//!
+//! A NaN or infinite value, a vector of the wrong length (a missing joint), a time step above
+//! 3× the model's sample period (a gap) or a time that does not increase (a stale or duplicated
+//! sample) is a [`Decision::Fault`], never a quiet "no contact"; the history then restarts and
+//! the detector warms up again over L + H samples.
+
+use std::collections::VecDeque;
+
+use copre_robot::{Chain, Sample};
+use serde::{Deserialize, Serialize};
+
+use crate::artifact::ModelArtifact;
+use crate::predictor::{TorquePredictor, TransformerPredictor};
+use crate::score::{Aggregation, Damping, ResidualStats, score};
+use crate::{Error, Result};
+
+/// A gap is a time step above this many sample periods.
+pub const GAP_PERIODS: f64 = 3.0;
+
+/// Why a sample could not be scored.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "fault", rename_all = "kebab-case")]
+pub enum FaultKind {
+    /// A NaN or infinite value in the time, state or command.
+    NonFinite,
+    /// A vector with another length than the model's joint count.
+    MissingJoint {
+        /// The model's joint count.
+        expected: usize,
+        /// The shortest or longest vector's length.
+        got: usize,
+    },
+    /// The time step since the previous sample exceeds the bound.
+    Gap {
+        /// The time step, s.
+        dt_secs: f64,
+        /// The bound, s.
+        max_secs: f64,
+    },
+    /// The time did not increase (a stale, duplicated or reordered sample).
+    Stale {
+        /// The time step, s (≤ 0).
+        dt_secs: f64,
+    },
+}
+
+/// The detector's decision at a sample.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Decision {
+    /// Fewer than L + H consecutive good samples since the start or the last fault.
+    WarmingUp,
+    /// Scored, no confirmed contact.
+    NoContact,
+    /// K consecutive scores at or above γ.
+    Contact,
+    /// The sample is unusable; the history restarts.
+    Fault(FaultKind),
+}
+
+/// What the detector reports for one sample.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DetectorOutput {
+    /// The sample's time, s.
+    pub t_secs: f64,
+    /// The score (N for the Jacobian aggregations), when the sample was scored.
+    pub score: Option<f64>,
+    /// score / γ (threshold 1).
+    pub normalized: Option<f64>,
+    /// f̂ in the base (world) frame, N, for the Jacobian aggregations.
+    pub force_world_n: Option<[f64; 3]>,
+    /// The decision.
+    pub decision: Decision,
+}
+
+/// Checks samples for faults and tracks the length of the current good history.
+#[derive(Clone, Debug)]
+struct Gate {
+    joints: usize,
+    max_gap_secs: f64,
+    last_t: Option<f64>,
+}
+
+impl Gate {
+    /// `Err(kind)` for a faulty sample; updates the last time seen.
+    fn check(&mut self, s: &Sample) -> std::result::Result<(), FaultKind> {
+        let t = s.state.t_secs;
+        let lens = [
+            s.state.q_rad.len(),
+            s.state.qd_rad_s.len(),
+            s.state.tau_nm.len(),
+            s.command.q_rad.len(),
+            s.command.qd_rad_s.len(),
+        ];
+        let verdict = if let Some(&got) = lens.iter().find(|&&n| n != self.joints) {
+            Err(FaultKind::MissingJoint {
+                expected: self.joints,
+                got,
+            })
+        } else if !t.is_finite()
+            || ![&s.state.q_rad, &s.state.qd_rad_s, &s.state.tau_nm]
+                .into_iter()
+                .chain([&s.command.q_rad, &s.command.qd_rad_s])
+                .all(|v| v.iter().all(|x| x.is_finite()))
+        {
+            Err(FaultKind::NonFinite)
+        } else {
+            match self.last_t {
+                Some(last) if t - last <= 0.0 => {
+                    return Err(FaultKind::Stale { dt_secs: t - last });
+                }
+                Some(last) if t - last > self.max_gap_secs => Err(FaultKind::Gap {
+                    dt_secs: t - last,
+                    max_secs: self.max_gap_secs,
+                }),
+                _ => Ok(()),
+            }
+        };
+        // A stale time never moves the clock back; any other finite time is the latest seen.
+        if t.is_finite() && self.last_t.is_none_or(|last| t > last) {
+            self.last_t = Some(t);
+        }
+        verdict
+    }
+}
+
+/// The scoring settings of a model.
+#[derive(Clone, Debug)]
+struct Scorer {
+    stats: ResidualStats,
+    damping: Damping,
+    aggregation: Aggregation,
+    residual: Vec<f64>,
+}
+
+impl Scorer {
+    fn score(&mut self, chain: &Chain, s: &Sample, tau_hat: &[f64]) -> (f64, Option<[f64; 3]>) {
+        self.residual.clear();
+        let tau = &s.state.tau_nm;
+        for ((m, e), b) in tau.iter().zip(tau_hat).zip(&self.stats.bias_nm) {
+            self.residual.push(m - e - b);
+        }
+        let j = chain.jacobian_translational(&s.state.q_rad);
+        let (v, f) = score(
+            self.aggregation,
+            &j,
+            &self.residual,
+            &self.stats.sigma_nm,
+            self.damping,
+        );
+        (v, f.map(|f| [f.x, f.y, f.z]))
+    }
+}
+
+/// The K-consecutive confirmation.
+#[derive(Clone, Debug)]
+struct Confirm {
+    gamma: f64,
+    k: usize,
+    count: usize,
+}
+
+impl Confirm {
+    fn push(&mut self, score: f64) -> Decision {
+        if score >= self.gamma {
+            self.count += 1;
+        } else {
+            self.count = 0;
+        }
+        if self.count >= self.k.max(1) {
+            Decision::Contact
+        } else {
+            Decision::NoContact
+        }
+    }
+}
+
+/// The parts shared by the streaming and the batch detector.
+struct Parts {
+    gate: Gate,
+    scorer: Scorer,
+    confirm: Option<Confirm>,
+    span: usize,
+}
+
+fn parts(artifact: &ModelArtifact, chain: &Chain) -> Result<Parts> {
+    let c = &artifact.config;
+    artifact.check_joints(std::path::Path::new("the chain"), &chain.joint_names())?;
+    Ok(Parts {
+        gate: Gate {
+            joints: c.joint_names.len(),
+            max_gap_secs: GAP_PERIODS * c.sample_period_secs,
+            last_t: None,
+        },
+        scorer: Scorer {
+            stats: c.residual.clone(),
+            damping: c.damping,
+            aggregation: c.aggregation,
+            residual: Vec::new(),
+        },
+        confirm: c.calibration.as_ref().map(|cal| Confirm {
+            gamma: cal.gamma,
+            k: c.confirm.k,
+            count: 0,
+        }),
+        span: c.window.span(),
+    })
+}
+
+fn not_calibrated() -> Error {
+    Error::Artifact {
+        path: crate::artifact::CONFIG_FILE.into(),
+        field: "calibration".to_owned(),
+        message: "the model has no threshold γ yet; run `copre calibrate` first".to_owned(),
+    }
+}
+
+/// The detector that consumes one sample at a time.
+pub struct StreamingDetector {
+    predictor: TransformerPredictor,
+    chain: Chain,
+    parts: Parts,
+    confirm: Confirm,
+    history: VecDeque<Sample>,
+}
+
+impl std::fmt::Debug for StreamingDetector {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StreamingDetector")
+            .field("history", &self.history.len())
+            .field("count", &self.confirm.count)
+            .finish_non_exhaustive()
+    }
+}
+
+impl StreamingDetector {
+    /// A detector for a calibrated model and the arm's chain.
+    ///
+    /// # Errors
+    /// [`Error::Artifact`] if the model has no γ or the chain's joints are not the model's.
+    pub fn new(artifact: ModelArtifact, chain: Chain) -> Result<Self> {
+        let parts = parts(&artifact, &chain)?;
+        let confirm = parts.confirm.clone().ok_or_else(not_calibrated)?;
+        Ok(Self {
+            predictor: artifact.predictor,
+            chain,
+            history: VecDeque::with_capacity(parts.span + 1),
+            parts,
+            confirm,
+        })
+    }
+
+    /// γ.
+    pub fn gamma(&self) -> f64 {
+        self.confirm.gamma
+    }
+
+    /// Processes one sample.
+    ///
+    /// # Errors
+    /// Only engine errors (which a valid model does not produce); bad samples are
+    /// [`Decision::Fault`]s.
+    pub fn push(&mut self, s: &Sample) -> Result<DetectorOutput> {
+        let mut out = DetectorOutput {
+            t_secs: s.state.t_secs,
+            score: None,
+            normalized: None,
+            force_world_n: None,
+            decision: Decision::WarmingUp,
+        };
+        if let Err(kind) = self.parts.gate.check(s) {
+            self.history.clear();
+            self.confirm.count = 0;
+            out.decision = Decision::Fault(kind);
+            return Ok(out);
+        }
+        self.history.push_back(s.clone());
+        if self.history.len() > self.parts.span {
+            self.history.pop_front();
+        }
+        if self.history.len() < self.parts.span {
+            return Ok(out);
+        }
+        let tau_hat = self
+            .predictor
+            .predict_torque_one(self.history.make_contiguous())?;
+        let (v, f) = self.parts.scorer.score(&self.chain, s, &tau_hat);
+        out.score = Some(v);
+        out.normalized = Some(v / self.confirm.gamma);
+        out.force_world_n = f;
+        out.decision = self.confirm.push(v);
+        Ok(out)
+    }
+}
+
+/// The detector's output over a whole run, with batched prediction: equal to pushing the
+/// samples one by one into a fresh [`StreamingDetector`]. Without a calibration every scored
+/// sample is [`Decision::NoContact`] and `normalized` is `None` (for calibration itself).
+///
+/// # Errors
+/// [`Error::Artifact`] if the chain's joints are not the model's; engine errors.
+pub fn evaluate_run(
+    artifact: &ModelArtifact,
+    chain: &Chain,
+    samples: &[Sample],
+) -> Result<Vec<DetectorOutput>> {
+    let mut p = parts(artifact, chain)?;
+    let mut outs = Vec::with_capacity(samples.len());
+    let mut ends = Vec::new();
+    let mut good = 0usize;
+    for s in samples {
+        let mut out = DetectorOutput {
+            t_secs: s.state.t_secs,
+            score: None,
+            normalized: None,
+            force_world_n: None,
+            decision: Decision::WarmingUp,
+        };
+        match p.gate.check(s) {
+            Err(kind) => {
+                good = 0;
+                out.decision = Decision::Fault(kind);
+            }
+            Ok(()) => {
+                good += 1;
+                if good >= p.span {
+                    ends.push(outs.len());
+                }
+            }
+        }
+        outs.push(out);
+    }
+    let preds = artifact.predictor.predict_torque_batch(samples, &ends)?;
+    let mut next = ends.iter().zip(preds).peekable();
+    for (i, out) in outs.iter_mut().enumerate() {
+        if let Decision::Fault(_) = out.decision {
+            if let Some(c) = &mut p.confirm {
+                c.count = 0;
+            }
+            continue;
+        }
+        let Some((_, tau_hat)) = next.next_if(|(t, _)| **t == i) else {
+            continue;
+        };
+        let (v, f) = p.scorer.score(chain, &samples[i], &tau_hat);
+        out.score = Some(v);
+        out.force_world_n = f;
+        out.decision = match &mut p.confirm {
+            Some(c) => {
+                out.normalized = Some(v / c.gamma);
+                c.push(v)
+            }
+            None => Decision::NoContact,
+        };
+    }
+    Ok(outs)
+}
+
+/// Per-sample scores of a run (`None` while warming up or at a fault), for calibration.
+///
+/// # Errors
+/// As [`evaluate_run`].
+pub fn score_run(
+    artifact: &ModelArtifact,
+    chain: &Chain,
+    samples: &[Sample],
+) -> Result<Vec<Option<f64>>> {
+    Ok(evaluate_run(artifact, chain, samples)?
+        .iter()
+        .map(|o| o.score)
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gate() -> Gate {
+        Gate {
+            joints: 2,
+            max_gap_secs: 0.03,
+            last_t: None,
+        }
+    }
+
+    fn sample(t: f64) -> Sample {
+        Sample {
+            state: copre_robot::JointState {
+                t_secs: t,
+                q_rad: vec![0.0; 2],
+                qd_rad_s: vec![0.0; 2],
+                tau_nm: vec![0.0; 2],
+            },
+            command: copre_robot::JointCommand::hold(vec![0.0; 2], vec![1.0; 2], vec![0.1; 2]),
+        }
+    }
+
+    #[test]
+    fn the_gate_flags_every_fault_kind() {
+        let mut g = gate();
+        assert_eq!(g.check(&sample(0.0)), Ok(()));
+        assert_eq!(g.check(&sample(0.01)), Ok(()));
+        assert!(matches!(
+            g.check(&sample(0.01)),
+            Err(FaultKind::Stale { .. })
+        ));
+        assert!(matches!(
+            g.check(&sample(0.005)),
+            Err(FaultKind::Stale { .. })
+        ));
+        assert!(matches!(g.check(&sample(0.1)), Err(FaultKind::Gap { .. })));
+        assert_eq!(g.check(&sample(0.11)), Ok(()));
+        let mut nan = sample(0.12);
+        nan.state.tau_nm[1] = f64::NAN;
+        assert_eq!(g.check(&nan), Err(FaultKind::NonFinite));
+        let mut short = sample(0.13);
+        short.command.qd_rad_s.pop();
+        assert_eq!(
+            g.check(&short),
+            Err(FaultKind::MissingJoint {
+                expected: 2,
+                got: 1
+            })
+        );
+        assert_eq!(g.check(&sample(0.14)), Ok(()));
+    }
+
+    #[test]
+    fn confirmation_needs_k_scores_and_a_lower_score_resets() {
+        let mut c = Confirm {
+            gamma: 1.0,
+            k: 3,
+            count: 0,
+        };
+        let d: Vec<Decision> = [1.0, 2.0, 1.5, 0.9, 1.0, 1.0, 1.0, 5.0]
+            .iter()
+            .map(|&s| c.push(s))
+            .collect();
+        use Decision::*;
+        assert_eq!(
+            d,
+            [
+                NoContact, NoContact, Contact, NoContact, NoContact, NoContact, Contact, Contact
+            ]
+        );
+    }
+}

@@ -1,0 +1,12 @@
+//! Integration tests of the detector crate; one module per subject.
+
+// clippy.toml allows unwrap inside #[test] functions only; the helpers here are test code too.
+#![allow(clippy::unwrap_used)]
+
+mod determinism;
+mod files;
+mod inference;
+mod learning;
+mod pipeline;
+mod synthetic;
+mod torch_golden;

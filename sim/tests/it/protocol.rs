@@ -1,0 +1,165 @@
+//! `copre sim record` as a library: the quick protocol's files, their manifest, determinism, and
+//! what a failed recording leaves behind.
+
+use std::path::Path;
+
+use copre_robot::recording::{read_ground_truth, read_recording};
+use copre_sim::protocol::{
+    MANIFEST_FILE, Manifest, Profile, RecordConfig, Role, RunKind, plan, record,
+};
+use copre_sim::stats::protocol_stats;
+use copre_sim::{RobotKind, SceneConfig};
+
+fn config(robot: RobotKind, seed: u64, jobs: usize) -> RecordConfig {
+    RecordConfig {
+        robot,
+        seed,
+        profile: Profile::Quick,
+        scene: SceneConfig::default(),
+        jobs,
+        producer: "copre_sim integration test".into(),
+    }
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .expect("the folder lists")
+        .map(|e| {
+            e.expect("the entry reads")
+                .file_name()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    names.sort();
+    names
+}
+
+/// Recording the quick ARX protocol twice with the same seed gives byte-identical files and
+/// manifest, whatever the number of threads; another seed gives different files. The manifest
+/// lists exactly the folder's recordings, each one readable with its samples, roles and ground
+/// truth; `stats` reads the folder.
+#[test]
+fn quick_protocol_is_complete_and_deterministic() {
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let c = tempfile::tempdir().unwrap();
+    let ma = record(&config(RobotKind::Arx, 11, 2), a.path(), &|_| {}).unwrap();
+    record(&config(RobotKind::Arx, 11, 1), b.path(), &|_| {}).unwrap();
+    record(&config(RobotKind::Arx, 12, 2), c.path(), &|_| {}).unwrap();
+
+    let names = files_in(a.path());
+    assert_eq!(names, files_in(b.path()));
+    for name in &names {
+        let x = std::fs::read(a.path().join(name)).unwrap();
+        let y = std::fs::read(b.path().join(name)).unwrap();
+        assert!(x == y, "{name} differs between two runs with the same seed");
+    }
+    let mut differ = 0;
+    for e in &ma.files {
+        let x = std::fs::read(a.path().join(&e.file)).unwrap();
+        let z = std::fs::read(c.path().join(&e.file)).unwrap();
+        differ += usize::from(x != z);
+    }
+    assert_eq!(
+        differ,
+        ma.files.len(),
+        "another seed must change every file"
+    );
+
+    // The manifest names every recording in the folder, and nothing else is there.
+    let manifest = Manifest::read(a.path()).unwrap();
+    assert_eq!(manifest, ma);
+    let mut listed: Vec<String> = manifest.files.iter().map(|e| e.file.clone()).collect();
+    listed.push(MANIFEST_FILE.into());
+    listed.sort();
+    assert_eq!(listed, names);
+    assert_eq!(
+        manifest.files.len(),
+        plan(RobotKind::Arx, Profile::Quick, 11).len()
+    );
+    for role in [
+        Role::Train,
+        Role::Validation,
+        Role::Calibration,
+        Role::HeldoutTask,
+        Role::HeldoutBroad,
+        Role::Contact,
+    ] {
+        assert!(manifest.files.iter().any(|e| e.role == role), "{role:?}");
+    }
+    for e in &manifest.files {
+        let path = a.path().join(&e.file);
+        let rec = read_recording(&path).unwrap();
+        assert_eq!(rec.samples.len(), e.samples, "{}", e.file);
+        assert!(rec.timing.is_clean(), "{}: {:?}", e.file, rec.timing);
+        assert_eq!(
+            rec.meta.extra.get("role").map(String::as_str),
+            Some(serde_json::to_value(e.role).unwrap().as_str().unwrap())
+        );
+        let gt = read_ground_truth(&path).unwrap();
+        assert_eq!(gt.contact_label.len(), e.samples);
+        if e.kind == RunKind::Contact {
+            assert_eq!(gt.contact_wrench_frame_id.as_deref(), Some("world"));
+            for kind in ["t_ref", "contact_onset", "push_end", "push_start"] {
+                assert!(
+                    gt.events
+                        .iter()
+                        .any(|(_, v)| v["kind"] == serde_json::json!(kind)),
+                    "{}: no {kind}",
+                    e.file
+                );
+            }
+            assert!(gt.contact_label.iter().any(|(_, c)| *c));
+            assert!(e.f_ref_n.is_some() && e.stack_mass_kg.is_some());
+        } else {
+            assert!(gt.contact_label.iter().all(|(_, c)| !*c), "{}", e.file);
+            assert_eq!(e.contact_steps, 0, "{}", e.file);
+            assert!(e.min_table_clearance_m > 0.0, "{}", e.file);
+        }
+    }
+    let stats = protocol_stats(a.path()).unwrap();
+    assert_eq!(stats.stacks.len(), 5);
+    // Heavier stacks change the torques more.
+    let first = &stats.stacks[0];
+    let last = &stats.stacks[4];
+    assert!(last.change_nm[last.joint] > 2.0 * first.change_nm[first.joint]);
+}
+
+/// A run that fails part-way leaves no manifest, so a folder whose recording broke never looks
+/// complete; an old manifest is removed before recording starts.
+#[test]
+fn a_failed_recording_leaves_no_manifest() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join(MANIFEST_FILE), "{}").unwrap();
+    // A folder where a recording should go makes that run fail.
+    let runs = plan(RobotKind::G1, Profile::Quick, 5);
+    std::fs::create_dir(dir.path().join(&runs[2].file)).unwrap();
+    let r = record(&config(RobotKind::G1, 5, 1), dir.path(), &|_| {});
+    assert!(r.is_err());
+    assert!(!dir.path().join(MANIFEST_FILE).exists());
+    // No temporary files are left behind either.
+    for name in files_in(dir.path()) {
+        assert!(name.ends_with(".mcap"), "{name}");
+    }
+}
+
+/// The G1's quick protocol has three cross-fitting folds, each holding out its own runs.
+#[test]
+fn g1_manifest_lists_its_folds() {
+    let runs = plan(RobotKind::G1, Profile::Quick, 5);
+    assert!(
+        runs.iter()
+            .any(|r| r.role == Role::Crossfit && r.heldout_fold == Some(2))
+    );
+    assert!(
+        runs.iter()
+            .filter(|r| r.kind == RunKind::Contact)
+            .all(|r| r.fold.is_some())
+    );
+    assert!(
+        plan(RobotKind::Arx, Profile::Quick, 5)
+            .iter()
+            .all(|r| r.fold.is_none())
+    );
+}

@@ -1,0 +1,89 @@
+//! `copre bench ...`: speed figures printed by commands (no timed assertions live in tests).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::Subcommand;
+use copre_detector::dataset::RunData;
+use copre_detector::nn::bench::{run_inference_bench, run_train_bench};
+use copre_detector::{ModelArtifact, StreamingDetector};
+
+use crate::usage;
+
+/// Subcommands of `copre bench`.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// The detector's speed: training windows/s at batch 256 (1 and 2 threads), single-window
+    /// prediction latency, and — given a calibrated model and a recording — the whole streaming
+    /// step (window assembly, prediction, residual, scoring, decision) per sample.
+    Detector {
+        /// Joints of the synthetic training benchmark (6 = ARX, 7 = G1).
+        #[arg(long, default_value_t = 6)]
+        joints: usize,
+        /// A calibrated model folder, to time the streaming detector.
+        #[arg(long, requires = "recording")]
+        model: Option<PathBuf>,
+        /// A recording to stream through the model.
+        #[arg(long, requires = "model")]
+        recording: Option<PathBuf>,
+    },
+}
+
+/// Runs a `copre bench` subcommand.
+pub fn run(cmd: BenchCommand) -> anyhow::Result<ExitCode> {
+    match cmd {
+        BenchCommand::Detector {
+            joints,
+            model,
+            recording,
+        } => {
+            if joints == 0 {
+                return Err(usage(anyhow::anyhow!("--joints must be at least 1")));
+            }
+            for threads in [1, 2] {
+                println!("{}", run_train_bench(threads, joints)?);
+            }
+            println!("{}", run_inference_bench(joints)?);
+            if let (Some(model), Some(recording)) = (model, recording) {
+                stream_bench(&model, &recording)?;
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+fn stream_bench(model: &std::path::Path, recording: &std::path::Path) -> anyhow::Result<()> {
+    let artifact = ModelArtifact::load(model).map_err(usage)?;
+    let chain = artifact.chain().map_err(usage)?;
+    let run = RunData::read(recording, None).map_err(usage)?;
+    artifact
+        .check_joints(&run.path, &run.meta.joint_names)
+        .map_err(usage)?;
+    let mut det = StreamingDetector::new(artifact, chain).map_err(usage)?;
+    let mut micros = Vec::with_capacity(run.samples.len());
+    for s in &run.samples {
+        let t0 = Instant::now();
+        let out = det.push(s)?;
+        let dt = t0.elapsed();
+        if out.score.is_some() {
+            micros.push(dt.as_secs_f64() * 1e6);
+        }
+    }
+    if micros.is_empty() {
+        return Err(usage(anyhow::anyhow!(
+            "{}: too short to score a single sample",
+            recording.display()
+        )));
+    }
+    micros.sort_by(f64::total_cmp);
+    let q = |p: f64| micros[((micros.len() - 1) as f64 * p).round() as usize];
+    println!(
+        "streaming detector step (one thread, {} scored samples): p50 {:.0} µs, p90 {:.0} µs, max {:.0} µs",
+        micros.len(),
+        q(0.5),
+        q(0.9),
+        q(1.0)
+    );
+    Ok(())
+}

@@ -1,0 +1,355 @@
+//! `copre train`, `copre calibrate` and `copre detect`: the detector pipeline on recordings.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Context as _;
+use clap::Args;
+use copre_detector::calibrate::CalibrationRule;
+use copre_detector::dataset::{RunData, resolve_inputs, split_by_file};
+use copre_detector::{
+    Decision, ModelArtifact, TrainConfig, dataset::Role, evaluate_run, train as train_model,
+};
+use copre_robot::Chain;
+use copre_robot::recording::RecordingWriter;
+
+use crate::usage;
+
+/// Arguments of `copre train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Data: folders (with a manifest.json, or every .mcap), manifests or recordings.
+    #[arg(long, required = true, num_args = 1..)]
+    pub data: Vec<PathBuf>,
+    /// The model folder to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seed of initialisation and shuffling.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// H, the prediction horizon (samples).
+    #[arg(long, default_value_t = 3)]
+    pub horizon: usize,
+    /// Most epochs.
+    #[arg(long, default_value_t = 60)]
+    pub epochs: usize,
+    /// Epochs without validation improvement before stopping.
+    #[arg(long, default_value_t = 10)]
+    pub patience: usize,
+    /// State exclusion: on (the paper's) or off (not supported yet by the transformer).
+    #[arg(long, default_value = "on", value_parser = ["on", "off"])]
+    pub exclusion: String,
+    /// The chain's base link (default: the URDF's root, or the known robot's).
+    #[arg(long)]
+    pub base: Option<String>,
+    /// The chain's tip link (default: the URDF's leaf, or the known robot's).
+    #[arg(long)]
+    pub tip: Option<String>,
+}
+
+/// Arguments of `copre calibrate`.
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// The model folder.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Calibration data (manifest role "calibration", or explicit recordings).
+    #[arg(long, required = true, num_args = 1..)]
+    pub data: Vec<PathBuf>,
+    /// `zero-alarm` or `fa-budget=1%`.
+    #[arg(long, default_value = "zero-alarm")]
+    pub rule: String,
+}
+
+/// Arguments of `copre detect`.
+#[derive(Debug, Args)]
+pub struct DetectArgs {
+    /// The model folder.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// The recording.
+    pub file: PathBuf,
+    /// Write a copy of the recording with /copre/score, /copre/force and /copre/decision.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+fn read_runs(files: &[(PathBuf, Option<String>)]) -> anyhow::Result<Vec<RunData>> {
+    let mut runs = Vec::new();
+    for (path, kind) in files {
+        let r = RunData::read(path, kind.clone()).map_err(usage)?;
+        if let Some(note) = r.timing_note() {
+            eprintln!("warning: {note}");
+        }
+        runs.push(r);
+    }
+    Ok(runs)
+}
+
+/// The chain of a recording's URDF.
+fn chain_of(run: &RunData, base: Option<&str>, tip: Option<&str>) -> anyhow::Result<Chain> {
+    let urdf = run.urdf_text.as_deref().ok_or_else(|| {
+        usage(anyhow::anyhow!(
+            "{}: no /robot_description: the recording carries no URDF",
+            run.path.display()
+        ))
+    })?;
+    let (base, tip) = match (base, tip, run.meta.robot.as_str()) {
+        (None, None, "g1_right_arm") => (
+            Some(copre_robot::models::G1_BASE),
+            Some(copre_robot::models::G1_TIP),
+        ),
+        (None, None, r) if r.starts_with("arx") => (
+            Some(copre_robot::models::ARX_BASE),
+            Some(copre_robot::models::ARX_TIP),
+        ),
+        (b, t, _) => (b, t),
+    };
+    Chain::from_urdf_str(urdf, &run.path.display().to_string(), base, tip).map_err(usage)
+}
+
+/// `copre train`.
+pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
+    let files = resolve_inputs(&a.data).map_err(usage)?;
+    let (mut tr, mut va) = (Vec::new(), Vec::new());
+    let mut loose = Vec::new();
+    for (path, role, kind) in files {
+        match role {
+            Some(Role::Train) => tr.push((path, kind)),
+            Some(Role::Validation) => va.push((path, kind)),
+            Some(_) => {}
+            None => loose.push(path),
+        }
+    }
+    if tr.is_empty() && va.is_empty() {
+        let (t, v) = split_by_file(&loose);
+        tr = t.into_iter().map(|p| (p, None)).collect();
+        va = v.into_iter().map(|p| (p, None)).collect();
+    }
+    if tr.is_empty() || va.is_empty() {
+        return Err(usage(anyhow::anyhow!(
+            "need training and validation recordings; got {} and {}",
+            tr.len(),
+            va.len()
+        )));
+    }
+    let train_runs = read_runs(&tr)?;
+    let val_runs = read_runs(&va)?;
+    let chain = chain_of(&train_runs[0], a.base.as_deref(), a.tip.as_deref())?;
+    let cfg = TrainConfig {
+        seed: a.seed,
+        horizon: a.horizon,
+        max_epochs: a.epochs,
+        patience: a.patience,
+        state_exclusion: a.exclusion == "on",
+        ..TrainConfig::default()
+    };
+    let bar = indicatif::ProgressBar::new(cfg.max_epochs as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} epoch {pos}/{len} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let outcome = train_model(&train_runs, &val_runs, &cfg, &mut |e| {
+        bar.set_position(e.epoch as u64);
+        bar.set_message(format!(
+            "train {:.5} val {:.5} (best {:.5}) {:.0} windows/s",
+            e.train_loss, e.val_loss, e.best_val_loss, e.windows_per_sec
+        ));
+    })
+    .map_err(|e| match e {
+        copre_detector::Error::Data { .. } | copre_detector::Error::Unsupported { .. } => usage(e),
+        other => anyhow::Error::new(other),
+    })?;
+    bar.finish();
+    let s = outcome.summary.clone();
+    let period = train_runs[0].meta.sample_period_secs;
+    let robot = train_runs[0].meta.robot.clone();
+    let artifact = ModelArtifact::from_training(outcome, &chain, &robot, period);
+    artifact
+        .save(&a.out)
+        .with_context(|| format!("writing {}", a.out.display()))?;
+    println!(
+        "trained on {} windows ({} files), validated on {} windows ({} files)",
+        s.train_windows,
+        s.train_files.len(),
+        s.validation_windows,
+        s.validation_files.len()
+    );
+    println!(
+        "{} epochs, best validation loss {:.6} at epoch {}, seed {}",
+        s.epochs, s.best_val_loss, s.best_epoch, s.seed
+    );
+    println!("model written to {} (not calibrated yet)", a.out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn parse_rule(text: &str) -> anyhow::Result<CalibrationRule> {
+    if text == "zero-alarm" {
+        return Ok(CalibrationRule::ZeroAlarm);
+    }
+    let bad = || {
+        usage(anyhow::anyhow!(
+            "--rule {text:?}: expected zero-alarm or fa-budget=P%"
+        ))
+    };
+    let p = text.strip_prefix("fa-budget=").ok_or_else(bad)?;
+    let (num, scale) = match p.strip_suffix('%') {
+        Some(n) => (n, 0.01),
+        None => (p, 1.0),
+    };
+    let v: f64 = num.parse().map_err(|_| bad())?;
+    let budget = v * scale;
+    if !(0.0..=1.0).contains(&budget) {
+        return Err(bad());
+    }
+    Ok(CalibrationRule::FaBudget { budget })
+}
+
+/// `copre calibrate`.
+pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
+    let rule = parse_rule(&a.rule)?;
+    let mut artifact = ModelArtifact::load(&a.model).map_err(usage)?;
+    let chain = artifact.chain().map_err(usage)?;
+    let files = resolve_inputs(&a.data).map_err(usage)?;
+    let any_role = files.iter().any(|(_, r, _)| r.is_some());
+    let chosen: Vec<(PathBuf, Option<String>)> = files
+        .into_iter()
+        .filter(|(_, r, _)| !any_role || *r == Some(Role::Calibration))
+        .map(|(p, _, k)| (p, k))
+        .collect();
+    if chosen.is_empty() {
+        return Err(usage(anyhow::anyhow!("no calibration recordings")));
+    }
+    let runs = read_runs(&chosen)?;
+    for r in &runs {
+        artifact
+            .check_joints(&r.path, &r.meta.joint_names)
+            .map_err(usage)?;
+    }
+    let mut sets: Vec<(String, Vec<&RunData>)> = Vec::new();
+    for r in &runs {
+        let name = r.kind.clone().unwrap_or_else(|| "all".to_owned());
+        match sets.iter_mut().find(|(n, _)| *n == name) {
+            Some((_, v)) => v.push(r),
+            None => sets.push((name, vec![r])),
+        }
+    }
+    let record = artifact
+        .calibrate(&chain, &sets, rule)
+        .map_err(usage)?
+        .clone();
+    artifact.save_config(&a.model)?;
+    println!("rule {rule}: gamma = {:.6}", record.gamma);
+    for (name, fa) in &record.fa_t_per_set {
+        println!("  set {name}: FA_t = {:.4} %", fa * 100.0);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `copre detect`.
+pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
+    let artifact = ModelArtifact::load(&a.model).map_err(usage)?;
+    let gamma = artifact
+        .config
+        .calibration
+        .as_ref()
+        .map(|c| c.gamma)
+        .ok_or_else(|| {
+            usage(anyhow::anyhow!(
+                "{}: not calibrated; run `copre calibrate`",
+                a.model.display()
+            ))
+        })?;
+    let chain = artifact.chain().map_err(usage)?;
+    let run = RunData::read(&a.file, None).map_err(usage)?;
+    artifact
+        .check_joints(&run.path, &run.meta.joint_names)
+        .map_err(usage)?;
+    let outs = evaluate_run(&artifact, &chain, &run.samples)?;
+    let mut events = 0;
+    let mut current: Option<(f64, f64, [f64; 3])> = None;
+    let mut faults = 0;
+    let mut end_event = |start: f64, end: f64, peak: f64, f: [f64; 3]| {
+        events += 1;
+        println!(
+            "contact {start:.3} s – {end:.3} s: peak normalised score {peak:.3}, f = ({:.3}, {:.3}, {:.3}) N",
+            f[0], f[1], f[2]
+        );
+    };
+    let mut last_t = 0.0;
+    for o in &outs {
+        if matches!(o.decision, Decision::Fault(_)) {
+            faults += 1;
+        }
+        match (o.decision, &mut current) {
+            (Decision::Contact, None) => {
+                current = Some((
+                    o.t_secs,
+                    o.normalized.unwrap_or(0.0),
+                    o.force_world_n.unwrap_or_default(),
+                ))
+            }
+            (Decision::Contact, Some((_, peak, f))) => {
+                if let Some(n) = o.normalized.filter(|n| n > peak) {
+                    *peak = n;
+                    *f = o.force_world_n.unwrap_or_default();
+                }
+            }
+            (_, Some((start, peak, f))) => {
+                let (s, p, ff) = (*start, *peak, *f);
+                current = None;
+                end_event(s, last_t, p, ff);
+            }
+            _ => {}
+        }
+        last_t = o.t_secs;
+    }
+    if let Some((s, p, f)) = current {
+        end_event(s, last_t, p, f);
+    }
+    println!("{events} contact event(s), {faults} faulty sample(s), gamma {gamma:.6}");
+    if let Some(out) = &a.out {
+        write_output(out, &a.file, &outs, gamma)?;
+        println!("wrote {}", out.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_output(
+    out: &Path,
+    source: &Path,
+    outs: &[copre_detector::DetectorOutput],
+    gamma: f64,
+) -> anyhow::Result<()> {
+    let mut w =
+        RecordingWriter::create_copy(out, source, |t| !t.starts_with("/copre/")).map_err(usage)?;
+    // Decision codes on /copre/decision: -1 warming up, 0 no contact, 1 contact, 2 fault.
+    for o in outs
+        .iter()
+        .filter(|o| o.t_secs.is_finite() && o.t_secs >= 0.0)
+    {
+        let (s, n) = (
+            o.score.unwrap_or(f64::NAN),
+            o.normalized.unwrap_or(f64::NAN),
+        );
+        w.write_float64_array(
+            "/copre/score",
+            o.t_secs,
+            &[s, n, gamma],
+            &["score", "normalized", "gamma"],
+        )?;
+        if let Some(f) = o.force_world_n {
+            w.write_vector3_stamped("/copre/force", o.t_secs, "world", f)?;
+            w.write_float64_array("/copre/force_xyz", o.t_secs, &f, &["x", "y", "z"])?;
+        }
+        let code = match o.decision {
+            Decision::WarmingUp => -1.0,
+            Decision::NoContact => 0.0,
+            Decision::Contact => 1.0,
+            Decision::Fault(_) => 2.0,
+        };
+        w.write_float64_array("/copre/decision", o.t_secs, &[code], &["decision"])?;
+    }
+    w.finish()?;
+    Ok(())
+}

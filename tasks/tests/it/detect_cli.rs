@@ -1,0 +1,165 @@
+//! `copre train` → `copre calibrate` → `copre detect` on small synthetic recordings.
+
+#![allow(clippy::unwrap_used)]
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::{Command, Output};
+
+use copre_robot::recording::{RecordingMeta, RecordingWriter, read_float64_array};
+use copre_robot::{JointCommand, JointState, Sample, models};
+
+fn copre(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_copre"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn text(out: &[u8]) -> String {
+    String::from_utf8_lossy(out).into_owned()
+}
+
+/// 300 samples at 50 Hz of a lagged tracking dynamic on the ARX's six joints, with `push_nm`
+/// added to every measured torque from sample 150 on.
+fn write_run(path: &Path, seed: u64, push_nm: f64) {
+    let chain = models::arx_l5().unwrap();
+    let meta = RecordingMeta {
+        robot: "arx_l5".into(),
+        joint_names: chain.joint_names(),
+        sample_period_secs: 0.02,
+        producer: "detect_cli test".into(),
+        extra: BTreeMap::new(),
+    };
+    let mut w = RecordingWriter::create(path, &meta, Some(chain.urdf_text())).unwrap();
+    let mut q = vec![0.0; 6];
+    for i in 0..300 {
+        let t = i as f64 * 0.02;
+        let cmd: Vec<f64> = (0..6)
+            .map(|j| 0.5 * (0.9 * t + j as f64 + seed as f64).sin())
+            .collect();
+        let next: Vec<f64> = q.iter().zip(&cmd).map(|(q, c)| q + 0.3 * (c - q)).collect();
+        let qd: Vec<f64> = next.iter().zip(&q).map(|(a, b)| (a - b) / 0.02).collect();
+        let push = if i >= 150 { push_nm } else { 0.0 };
+        let tau: Vec<f64> = (0..6)
+            .map(|j| 3.0 * (cmd[j] - q[j]) - 0.5 * q[j] + push)
+            .collect();
+        let state = JointState {
+            t_secs: t,
+            q_rad: q.clone(),
+            qd_rad_s: qd,
+            tau_nm: tau,
+        };
+        let command = JointCommand::hold(cmd, vec![10.0; 6], vec![1.0; 6]);
+        w.write_sample(&Sample { state, command }).unwrap();
+        q = next;
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn train_calibrate_detect_round_trip() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let data = d.join("data");
+    std::fs::create_dir(&data).unwrap();
+    for (name, seed) in [("a.mcap", 1), ("b.mcap", 2), ("c.mcap", 3)] {
+        write_run(&data.join(name), seed, 0.0);
+    }
+    let cal = d.join("cal.mcap");
+    write_run(&cal, 4, 0.0);
+    let contact = d.join("contact.mcap");
+    write_run(&contact, 5, 3.0);
+    let model = d.join("model");
+    let s = |p: &Path| p.to_str().unwrap().to_owned();
+
+    let out = copre(&[
+        "train",
+        "--data",
+        &s(&data),
+        "--out",
+        &s(&model),
+        "--epochs",
+        "3",
+    ]);
+    assert!(out.status.success(), "stderr: {}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("3 epochs"),
+        "{}",
+        text(&out.stdout)
+    );
+    assert!(model.join("config.json").is_file() && model.join("weights.safetensors").is_file());
+
+    let out = copre(&["detect", "--model", &s(&model), &s(&contact)]);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "uncalibrated detect must be refused"
+    );
+    assert!(
+        text(&out.stderr).contains("copre calibrate"),
+        "{}",
+        text(&out.stderr)
+    );
+
+    let out = copre(&[
+        "calibrate",
+        "--model",
+        &s(&model),
+        "--data",
+        &s(&cal),
+        "--rule",
+        "fa-budget=1%",
+    ]);
+    assert!(out.status.success(), "stderr: {}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(
+        stdout.contains("gamma = ") && stdout.contains("FA_t"),
+        "{stdout}"
+    );
+    let cfg: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(model.join("config.json")).unwrap()).unwrap();
+    assert!(cfg["calibration"]["gamma"].as_f64().unwrap() > 0.0);
+
+    let written = d.join("out.mcap");
+    let out = copre(&[
+        "detect",
+        "--model",
+        &s(&model),
+        &s(&contact),
+        "--out",
+        &s(&written),
+    ]);
+    assert!(out.status.success(), "stderr: {}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(stdout.contains("contact event(s)"), "{stdout}");
+    let scores = read_float64_array(&written, "/copre/score").unwrap();
+    assert_eq!(scores.len(), 300);
+    assert_eq!(
+        read_float64_array(&written, "/copre/decision")
+            .unwrap()
+            .len(),
+        300
+    );
+
+    // Bad input exits 2 naming the file.
+    let bad = d.join("bad.mcap");
+    std::fs::write(&bad, b"not mcap").unwrap();
+    let out = copre(&["detect", "--model", &s(&model), &s(&bad)]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("bad.mcap"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = copre(&[
+        "calibrate",
+        "--model",
+        &s(&model),
+        "--data",
+        &s(&cal),
+        "--rule",
+        "sometimes",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+}

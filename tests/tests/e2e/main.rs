@@ -1,0 +1,4 @@
+//! End-to-end scenarios. Each module is one scenario.
+#![allow(clippy::unwrap_used)]
+
+mod record_replay;
