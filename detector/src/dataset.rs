@@ -39,7 +39,9 @@ pub enum Role {
 /// One entry of a manifest.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ManifestEntry {
-    /// The recording, relative to the manifest's folder.
+    /// The recording, relative to the manifest's folder (`file` in the manifests that
+    /// `copre sim record` writes).
+    #[serde(alias = "file")]
     pub path: PathBuf,
     /// What it is used for.
     pub role: Role,

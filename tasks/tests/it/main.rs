@@ -96,3 +96,4 @@ fn bad_link_or_q_exits_2() {
 }
 mod detect_cli;
 mod log_info;
+mod sim_to_detector;
