@@ -1,6 +1,8 @@
 //! The model folder: `weights.safetensors` and a human-readable `config.json`.
 //!
-//! `config.json` holds everything a detector needs besides the weights: the architecture, the
+//! `config.json` holds everything a detector needs besides the weights: the method
+//! ([`Method`], `copre` when absent, as in folders written before there were other methods) and
+//! its architecture, the
 //! window (L, H, exclusion), K, the normalisation, the residual statistics b and σ, the damping
 //! λ and ε, the aggregation, γ and the rule that produced it (`null` before calibration), the
 //! joint names, the URDF text with its SHA-256, the base and tip links, the sample period, a
@@ -21,12 +23,13 @@ use crate::calibrate::{
 };
 use crate::data::{Normalizer, WindowSpec};
 use crate::dataset::RunData;
+use crate::method::{Fitted, Method};
+use crate::method_predictor::{Architecture, MethodPredictor};
 use crate::nn::safetensors_io::write_file_atomically;
-use crate::nn::{CopreTransformer, TransformerConfig};
 use crate::predictor::TorquePredictor;
-use crate::predictor::TransformerPredictor;
 use crate::score::{Aggregation, Damping, ResidualStats};
 use crate::stream::score_run;
+use crate::temporal::{TemporalEvidence, TemporalFilter};
 use crate::train::{TrainOutcome, TrainingSummary};
 use crate::{Error, Result};
 
@@ -52,14 +55,16 @@ pub struct CalibrationRecord {
 
 /// The contents of `config.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "RawConfig")]
 pub struct ArtifactConfig {
     /// [`FORMAT_VERSION`].
     pub format_version: u32,
-    /// The predictor family.
+    /// The method (`copre` when the field is absent).
+    pub method: Method,
+    /// The predictor's name.
     pub predictor: String,
-    /// The network's architecture.
-    pub architecture: TransformerConfig,
+    /// The method's architecture (read according to `method`).
+    pub architecture: Architecture,
     /// L, H and state exclusion.
     pub window: WindowSpec,
     /// K and the skipped start of calibration runs.
@@ -72,6 +77,9 @@ pub struct ArtifactConfig {
     pub damping: Damping,
     /// How residuals become a score.
     pub aggregation: Aggregation,
+    /// Temporal filtering of the score vector and its normalisation (the ablation's fast and
+    /// slow variants); absent = instantaneous, the paper's.
+    pub temporal: Option<TemporalEvidence>,
     /// γ and its rule; `null` before calibration.
     pub calibration: Option<CalibrationRecord>,
     /// The robot's name.
@@ -94,13 +102,95 @@ pub struct ArtifactConfig {
     pub seed: u64,
 }
 
+/// `config.json` as read, before the architecture is decoded for its method.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawConfig {
+    /// [`FORMAT_VERSION`].
+    format_version: u32,
+    /// The method (`copre` when the field is absent).
+    #[serde(default)]
+    method: Method,
+    /// The predictor's name.
+    predictor: String,
+    /// The method's architecture (read according to `method`).
+    architecture: serde_json::Value,
+    /// L, H and state exclusion.
+    window: WindowSpec,
+    /// K and the skipped start of calibration runs.
+    confirm: ConfirmRule,
+    /// Input and target normalisation (training statistics).
+    normalizer: Normalizer,
+    /// b and σ (N·m).
+    residual: ResidualStats,
+    /// λ and ε of the force fit.
+    damping: Damping,
+    /// How residuals become a score.
+    aggregation: Aggregation,
+    /// Temporal filtering; absent = instantaneous.
+    #[serde(default)]
+    temporal: Option<TemporalEvidence>,
+    /// γ and its rule; `null` before calibration.
+    calibration: Option<CalibrationRecord>,
+    /// The robot's name.
+    robot: String,
+    /// Joint names in the order of every vector.
+    joint_names: Vec<String>,
+    /// The URDF text.
+    urdf_text: String,
+    /// SHA-256 of `urdf_text`, lower-case hex.
+    urdf_sha256: String,
+    /// The chain's base link (its frame is the world frame of f̂ for a fixed base).
+    base_link: String,
+    /// The chain's tip link.
+    tip_link: String,
+    /// The recordings' sample period, s.
+    sample_period_secs: f64,
+    /// The training data and result.
+    training: TrainingSummary,
+    /// The training seed.
+    seed: u64,
+}
+
+impl TryFrom<RawConfig> for ArtifactConfig {
+    type Error = String;
+
+    fn try_from(r: RawConfig) -> std::result::Result<Self, String> {
+        let architecture = Architecture::from_json(r.method, r.architecture)
+            .map_err(|e| format!("architecture (of method `{}`): {e}", r.method))?;
+        Ok(Self {
+            format_version: r.format_version,
+            method: r.method,
+            predictor: r.predictor,
+            architecture,
+            window: r.window,
+            confirm: r.confirm,
+            normalizer: r.normalizer,
+            residual: r.residual,
+            damping: r.damping,
+            aggregation: r.aggregation,
+            temporal: r.temporal,
+            calibration: r.calibration,
+            robot: r.robot,
+            joint_names: r.joint_names,
+            urdf_text: r.urdf_text,
+            urdf_sha256: r.urdf_sha256,
+            base_link: r.base_link,
+            tip_link: r.tip_link,
+            sample_period_secs: r.sample_period_secs,
+            training: r.training,
+            seed: r.seed,
+        })
+    }
+}
+
 /// A loaded (or freshly trained) model: its configuration and predictor.
 #[derive(Clone, Debug)]
 pub struct ModelArtifact {
     /// `config.json`.
     pub config: ArtifactConfig,
     /// The predictor with its weights.
-    pub predictor: TransformerPredictor,
+    pub predictor: MethodPredictor,
 }
 
 /// SHA-256 of a text, lower-case hex.
@@ -133,16 +223,48 @@ impl ModelArtifact {
             residual,
             summary,
         } = outcome;
+        let normalizer = predictor.normalizer().clone();
+        Self::from_fitted(
+            Method::Copre,
+            Fitted {
+                predictor: MethodPredictor::Transformer(predictor),
+                normalizer,
+                residual,
+                summary,
+            },
+            chain,
+            robot,
+            sample_period_secs,
+        )
+    }
+
+    /// The artefact of any method's fit for `chain`, uncalibrated, with the paper's K and
+    /// damping and the method's aggregation ([`Method::aggregation`]).
+    pub fn from_fitted(
+        method: Method,
+        fitted: Fitted,
+        chain: &Chain,
+        robot: &str,
+        sample_period_secs: f64,
+    ) -> Self {
+        let Fitted {
+            predictor,
+            normalizer,
+            residual,
+            summary,
+        } = fitted;
         let config = ArtifactConfig {
             format_version: FORMAT_VERSION,
+            method,
             predictor: predictor.name().to_owned(),
-            architecture: predictor.model().config().clone(),
+            architecture: predictor.architecture(),
             window: predictor.window_spec(),
             confirm: ConfirmRule::default(),
-            normalizer: predictor.normalizer().clone(),
+            normalizer,
             residual,
             damping: Damping::default(),
-            aggregation: Aggregation::WeightedJacobian,
+            aggregation: method.aggregation(),
+            temporal: None,
             calibration: None,
             robot: robot.to_owned(),
             joint_names: chain.joint_names(),
@@ -155,6 +277,55 @@ impl ModelArtifact {
             training: summary,
         };
         Self { config, predictor }
+    }
+
+    /// Sets the temporal filter of the score (the ablation's fast or slow variant) and fits its
+    /// normalisation on contact-free `runs` (the training runs): the fitted force f̂ of each
+    /// scored stretch goes through a fresh filter, and the 99th percentile of the raw evidence
+    /// becomes the scale. Any calibration is dropped, since γ is in the old score's units.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for a filter on an aggregation without f̂; as
+    /// [`crate::evaluate_run`] and [`crate::temporal::fit_scale`].
+    pub fn set_temporal_filter(
+        &mut self,
+        chain: &Chain,
+        filter: TemporalFilter,
+        runs: &[&RunData],
+    ) -> Result<&TemporalEvidence> {
+        if filter != TemporalFilter::Instantaneous && !self.config.aggregation.has_force() {
+            return Err(Error::InvalidConfig {
+                field: "temporal",
+                message: format!(
+                    "the {} filter smooths f̂; aggregation {:?} has none",
+                    filter.name(),
+                    self.config.aggregation
+                ),
+            });
+        }
+        self.config.temporal = None;
+        self.config.calibration = None;
+        let mut stretches: Vec<Vec<(f64, [f64; 3])>> = Vec::new();
+        for run in runs {
+            let mut current = Vec::new();
+            for out in crate::evaluate_run(self, chain, &run.samples)? {
+                match out.force_world_n {
+                    Some(f) => current.push((out.t_secs, f)),
+                    None if !current.is_empty() => stretches.push(std::mem::take(&mut current)),
+                    None => {}
+                }
+            }
+            if !current.is_empty() {
+                stretches.push(current);
+            }
+        }
+        let evidence = crate::temporal::fit_scale(
+            filter,
+            stretches
+                .iter()
+                .map(|st| st.iter().map(|(t, f)| (*t, &f[..]))),
+        )?;
+        Ok(self.config.temporal.insert(evidence))
     }
 
     /// Calibrates γ on contact-free runs grouped in motion sets `(name, runs)` under `rule`
@@ -219,25 +390,7 @@ impl ModelArtifact {
     /// The robot crate's error if the URDF does not load; [`Error::Artifact`] if its joints are
     /// not the configured ones.
     pub fn chain(&self) -> Result<Chain> {
-        let c = &self.config;
-        let chain = Chain::from_urdf_str(
-            &c.urdf_text,
-            "config.json urdf_text",
-            Some(&c.base_link),
-            Some(&c.tip_link),
-        )?;
-        if chain.joint_names() != c.joint_names {
-            return Err(artifact_error(
-                Path::new(CONFIG_FILE),
-                "joint_names",
-                format!(
-                    "{:?} differ from the URDF chain's {:?}",
-                    c.joint_names,
-                    chain.joint_names()
-                ),
-            ));
-        }
-        Ok(chain)
+        config_chain(&self.config)
     }
 
     /// Checks that a recording (its joint names) fits the model.
@@ -296,9 +449,7 @@ impl ModelArtifact {
             std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
         }
         std::fs::create_dir(&tmp).map_err(io(&tmp))?;
-        self.predictor
-            .model()
-            .save_safetensors(&tmp.join(WEIGHTS_FILE))?;
+        self.predictor.save_weights(&tmp.join(WEIGHTS_FILE))?;
         write_config(&tmp.join(CONFIG_FILE), &self.config)?;
         let old = parent.join(format!(".{name}.old-{}", std::process::id()));
         if dir.exists() {
@@ -339,21 +490,44 @@ impl ModelArtifact {
         let config: ArtifactConfig = serde_json::from_str(&text)
             .map_err(|e| artifact_error(&cfg_path, CONFIG_FILE, format!("invalid: {e}")))?;
         check_config(&cfg_path, &config)?;
-        let model =
-            CopreTransformer::load_safetensors(&dir.join(WEIGHTS_FILE), &config.architecture)
-                .map_err(|e| match e {
-                    Error::Io { path, source } => {
-                        artifact_error(&path, WEIGHTS_FILE, format!("cannot read: {source}"))
-                    }
-                    other => other,
-                })?;
-        let predictor = TransformerPredictor::new(model, config.normalizer.clone())?;
-        let artifact = Self { config, predictor };
-        artifact
-            .chain()
+        let chain = config_chain(&config)
             .map_err(|e| artifact_error(&cfg_path, "urdf_text", e.to_string()))?;
-        Ok(artifact)
+        let predictor = MethodPredictor::load(
+            &config.architecture,
+            &config.normalizer,
+            &dir.join(WEIGHTS_FILE),
+            &chain,
+        )
+        .map_err(|e| match e {
+            Error::Io { path, source } => {
+                artifact_error(&path, WEIGHTS_FILE, format!("cannot read: {source}"))
+            }
+            other => other,
+        })?;
+        Ok(Self { config, predictor })
     }
+}
+
+/// The chain of a config's URDF, checked against its joint names.
+fn config_chain(c: &ArtifactConfig) -> Result<Chain> {
+    let chain = Chain::from_urdf_str(
+        &c.urdf_text,
+        "config.json urdf_text",
+        Some(&c.base_link),
+        Some(&c.tip_link),
+    )?;
+    if chain.joint_names() != c.joint_names {
+        return Err(artifact_error(
+            Path::new(CONFIG_FILE),
+            "joint_names",
+            format!(
+                "{:?} differ from the URDF chain's {:?}",
+                c.joint_names,
+                chain.joint_names()
+            ),
+        ));
+    }
+    Ok(chain)
 }
 
 fn write_config(path: &Path, config: &ArtifactConfig) -> Result<()> {
@@ -383,26 +557,34 @@ fn check_config(path: &Path, c: &ArtifactConfig) -> Result<()> {
             ),
         ));
     }
-    c.architecture
-        .validate()
-        .map_err(|e| artifact_error(path, "architecture", e.to_string()))?;
-    let d = c.joint_names.len();
-    let a = &c.architecture;
-    let w = WindowSpec {
-        history: a.history_steps,
-        horizon: a.horizon_steps,
-        state_exclusion: c.window.state_exclusion,
-    };
-    if w != c.window {
+    if !c.architecture.fits(c.method) {
         return Err(artifact_error(
             path,
-            "window",
-            format!("{:?} disagrees with the architecture's L and H", c.window),
+            "architecture",
+            format!("is not an architecture of method `{}`", c.method),
         ));
     }
-    let lens: [(&str, usize, usize); 7] = [
-        ("architecture.state_dim", a.state_dim, 3 * d),
-        ("architecture.command_dim", a.command_dim, 2 * d),
+    if let Some(t) = &c.temporal {
+        t.validate()
+            .map_err(|e| artifact_error(path, "temporal", e.to_string()))?;
+        if t.filter != TemporalFilter::Instantaneous && !c.aggregation.has_force() {
+            return Err(artifact_error(
+                path,
+                "temporal",
+                format!(
+                    "the {} filter smooths the fitted force f̂; aggregation {:?} has none",
+                    t.filter.name(),
+                    c.aggregation
+                ),
+            ));
+        }
+    }
+    let d = c.joint_names.len();
+    c.architecture.check(d, c.window).map_err(|e| match e {
+        Error::InvalidConfig { field, message } => artifact_error(path, field, message),
+        other => artifact_error(path, "architecture", other.to_string()),
+    })?;
+    let lens: [(&str, usize, usize); 5] = [
         ("normalizer.x_mean", c.normalizer.x_mean.len(), 3 * d),
         ("normalizer.x_std", c.normalizer.x_std.len(), 3 * d),
         ("normalizer.u_mean", c.normalizer.u_mean.len(), 2 * d),

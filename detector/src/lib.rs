@@ -13,16 +13,24 @@ mod error;
 pub mod nn;
 
 pub mod artifact;
+pub mod baselines;
 pub mod calibrate;
 pub mod data;
 pub mod dataset;
+pub mod families;
+pub mod method;
+pub mod method_predictor;
+pub mod metrics;
 pub mod predictor;
 pub mod score;
 pub mod stream;
+pub mod temporal;
 pub mod train;
 
 pub use self::artifact::{ArtifactConfig, CalibrationRecord, ModelArtifact};
 pub use self::error::{Error, Result};
+pub use self::method::{Method, MethodConfig, RobotKind, train_method};
+pub use self::method_predictor::{Architecture, MethodPredictor};
 pub use self::predictor::{TorquePredictor, TransformerPredictor};
 pub use self::stream::{
     Decision, DetectorOutput, FaultKind, StreamingDetector, evaluate_run, score_run,

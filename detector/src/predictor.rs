@@ -3,7 +3,8 @@
 //! A [`TorquePredictor`] maps the window ending at sample t (states over `(t_a − L, t_a]`,
 //! commands over `(t_a − L, t]`, `t_a = t − H`) to the torque it expects at t, in N·m: the
 //! final predicted step H. [`TransformerPredictor`] is the paper's transformer with its
-//! training normalisation.
+//! training normalisation; with state exclusion off it also takes the measured states over
+//! `[t_a, t)`, one per decoder query (see [`crate::nn::TransformerConfig::state_exclusion`]).
 
 use copre_robot::Sample;
 
@@ -49,22 +50,22 @@ pub struct TransformerPredictor {
     xs: Vec<f32>,
     us: Vec<f32>,
     uf: Vec<f32>,
+    xq: Vec<f32>,
     out: Vec<f32>,
 }
 
 impl TransformerPredictor {
-    /// Wraps a transformer and its normaliser.
+    /// Wraps a transformer and its normaliser; the window (L, H, state exclusion) is the
+    /// architecture's.
     ///
     /// # Errors
-    /// [`Error::Unsupported`] with state exclusion off: the engine's decoder queries all take
-    /// the anchor state, and per-query measured states are not supported yet.
     /// [`Error::InvalidConfig`] when the normaliser's sizes do not match the architecture.
     pub fn new(model: CopreTransformer, norm: Normalizer) -> Result<Self> {
         let cfg = model.config().clone();
         let spec = WindowSpec {
             history: cfg.history_steps,
             horizon: cfg.horizon_steps,
-            state_exclusion: true,
+            state_exclusion: cfg.state_exclusion,
         };
         check_sizes(&cfg, &norm)?;
         Ok(Self {
@@ -75,24 +76,26 @@ impl TransformerPredictor {
             xs: Vec::new(),
             us: Vec::new(),
             uf: Vec::new(),
+            xq: Vec::new(),
             out: vec![0.0; cfg.horizon_steps * cfg.state_dim],
         })
     }
 
-    /// Refuses a window spec the transformer cannot serve (exclusion off).
+    /// Refuses a window spec the transformer cannot serve: it needs L ≥ 1 and H ≥ 1; both
+    /// state-exclusion settings are served.
     ///
     /// # Errors
-    /// [`Error::Unsupported`] when `spec.state_exclusion` is false.
+    /// [`Error::InvalidConfig`] naming `history` or `horizon` when it is 0.
     pub fn check_spec(spec: WindowSpec) -> Result<()> {
-        if spec.state_exclusion {
-            Ok(())
-        } else {
-            Err(Error::Unsupported {
-                what: "state exclusion off: the transformer's decoder queries take the anchor \
-                       state only; per-query measured states are not implemented yet"
-                    .to_owned(),
-            })
+        for (field, v) in [("history", spec.history), ("horizon", spec.horizon)] {
+            if v == 0 {
+                return Err(Error::InvalidConfig {
+                    field,
+                    message: "must be at least 1 sample".to_owned(),
+                });
+            }
         }
+        Ok(())
     }
 
     /// The network.
@@ -110,8 +113,9 @@ impl TransformerPredictor {
         &self.norm
     }
 
-    /// Appends the normalised inputs of the window ending at `t` to the three buffers.
-    fn push_window(&self, run: &[Sample], t: usize, bufs: [&mut Vec<f32>; 3]) -> Result<()> {
+    /// Appends the normalised inputs of the window ending at `t` to the buffers `xs`, `us`, `uf`
+    /// and, with state exclusion off, `xq` (the states at `a..t`, query h's at `a + h − 1`).
+    fn push_window(&self, run: &[Sample], t: usize, bufs: [&mut Vec<f32>; 4]) -> Result<()> {
         let (l, h, d) = (self.spec.history, self.spec.horizon, self.joints);
         if t >= run.len() || t + 1 < l + h {
             return Err(Error::Data {
@@ -123,8 +127,9 @@ impl TransformerPredictor {
                 ),
             });
         }
-        let [xs, us, uf] = bufs;
+        let [xs, us, uf, xq] = bufs;
         let a = t - h;
+        let measured_queries = !self.spec.state_exclusion;
         for (i, s) in run.iter().enumerate().take(t + 1).skip(a + 1 - l) {
             if s.state.q_rad.len() != d
                 || s.state.qd_rad_s.len() != d
@@ -145,6 +150,11 @@ impl TransformerPredictor {
                 let start = xs.len();
                 state_features(s, xs);
                 self.norm.norm_x(&mut xs[start..]);
+            }
+            if measured_queries && i >= a && i < t {
+                let start = xq.len();
+                state_features(s, xq);
+                self.norm.norm_x(&mut xq[start..]);
             }
         }
         Ok(())
@@ -208,9 +218,11 @@ impl TorquePredictor for TransformerPredictor {
             xs: Vec::with_capacity(ends.len() * dims.xs_len()),
             us: Vec::with_capacity(ends.len() * dims.us_len()),
             uf: Vec::with_capacity(ends.len() * dims.uf_len()),
+            xq: Vec::new(),
         };
         for &t in ends {
-            self.push_window(run, t, [&mut batch.xs, &mut batch.us, &mut batch.uf])?;
+            let bufs = [&mut batch.xs, &mut batch.us, &mut batch.uf, &mut batch.xq];
+            self.push_window(run, t, bufs)?;
         }
         let pred = self.model.predict_windows(&batch)?;
         Ok(pred
@@ -222,21 +234,26 @@ impl TorquePredictor for TransformerPredictor {
     fn predict_torque_one(&mut self, recent: &[Sample]) -> Result<Vec<f64>> {
         let span = self.spec.span();
         let window = &recent[recent.len().saturating_sub(span)..];
-        let (mut xs, mut us, mut uf) = (
+        let (mut xs, mut us, mut uf, mut xq) = (
             std::mem::take(&mut self.xs),
             std::mem::take(&mut self.us),
             std::mem::take(&mut self.uf),
+            std::mem::take(&mut self.xq),
         );
         xs.clear();
         us.clear();
         uf.clear();
+        xq.clear();
         let pushed = self.push_window(
             window,
             window.len().wrapping_sub(1),
-            [&mut xs, &mut us, &mut uf],
+            [&mut xs, &mut us, &mut uf, &mut xq],
         );
-        let result = pushed.and_then(|()| self.model.predict_one(&xs, &us, &uf, &mut self.out));
-        (self.xs, self.us, self.uf) = (xs, us, uf);
+        let result = pushed.and_then(|()| {
+            self.model
+                .predict_one_with_queries(&xs, &us, &xq, &uf, &mut self.out)
+        });
+        (self.xs, self.us, self.uf, self.xq) = (xs, us, uf, xq);
         result?;
         Ok(self.final_torque(&self.out))
     }
@@ -245,6 +262,7 @@ impl TorquePredictor for TransformerPredictor {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nn::Decoding;
     use copre_robot::{JointCommand, JointState};
 
     fn run(n: usize, d: usize) -> Vec<Sample> {
@@ -268,14 +286,22 @@ mod tests {
             .collect()
     }
 
-    fn predictor(d: usize) -> TransformerPredictor {
+    fn predictor_with(
+        d: usize,
+        variant: impl FnOnce(&mut TransformerConfig),
+    ) -> TransformerPredictor {
         let mut cfg = TransformerConfig::paper(d);
         cfg.d_model = 16;
         cfg.ff = 32;
+        variant(&mut cfg);
         let model = CopreTransformer::new(&cfg, 7).unwrap();
         let samples = run(50, d);
         let norm = Normalizer::fit(&[&samples]).unwrap();
         TransformerPredictor::new(model, norm).unwrap()
+    }
+
+    fn predictor(d: usize) -> TransformerPredictor {
+        predictor_with(d, |_| {})
     }
 
     #[test]
@@ -311,14 +337,73 @@ mod tests {
         ));
     }
 
+    /// Streaming equals the batch bit for bit with exclusion off (per-query measured states)
+    /// and with the autoregressive rollout, at every horizon the ablations sweep.
     #[test]
-    fn exclusion_off_is_refused_with_a_clear_error() {
+    fn the_variants_stream_like_the_batch_bit_for_bit() {
+        let samples = run(40, 2);
+        for horizon in 1..=5 {
+            for (exclusion, decoding) in
+                [(false, Decoding::Direct), (true, Decoding::Autoregressive)]
+            {
+                let mut p = predictor_with(2, |c| {
+                    c.horizon_steps = horizon;
+                    c.state_exclusion = exclusion;
+                    c.decoding = decoding;
+                });
+                assert_eq!(p.window_spec().state_exclusion, exclusion);
+                assert_eq!(p.window_spec().horizon, horizon);
+                let ends: Vec<usize> = (20 + horizon - 1..40).collect();
+                let batch = p.predict_torque_batch(&samples, &ends).unwrap();
+                for (k, &t) in ends.iter().enumerate() {
+                    let one = p.predict_torque_one(&samples[..=t]).unwrap();
+                    assert_eq!(
+                        one, batch[k],
+                        "H {horizon} {decoding:?} window ending at {t}"
+                    );
+                    assert!(one.iter().all(|v| v.is_finite()));
+                }
+            }
+        }
+    }
+
+    /// With exclusion off the prediction at t moves with the measured state at t − 1 (inside
+    /// the interval); with exclusion on it does not, and it moves with the anchor's.
+    #[test]
+    fn only_exclusion_off_sees_states_inside_the_prediction_interval() {
+        let samples = run(40, 2);
+        let t = 30;
+        let mut bent = samples.clone();
+        bent[t - 1].state.tau_nm[0] += 0.3;
+        let mut anchor_bent = samples.clone();
+        anchor_bent[t - 3].state.tau_nm[0] += 0.3;
+        let on = predictor(2);
+        let off = predictor_with(2, |c| c.state_exclusion = false);
+        let at = |p: &TransformerPredictor, s: &[Sample]| p.predict_torque_batch(s, &[t]).unwrap();
+        assert_eq!(at(&on, &samples), at(&on, &bent));
+        assert_ne!(at(&on, &samples), at(&on, &anchor_bent));
+        assert_ne!(at(&off, &samples), at(&off, &bent));
+    }
+
+    #[test]
+    fn both_exclusion_settings_are_served_and_empty_windows_refused() {
+        for state_exclusion in [true, false] {
+            let spec = WindowSpec {
+                state_exclusion,
+                ..WindowSpec::default()
+            };
+            assert!(TransformerPredictor::check_spec(spec).is_ok());
+        }
         let spec = WindowSpec {
-            state_exclusion: false,
+            horizon: 0,
             ..WindowSpec::default()
         };
-        let e = TransformerPredictor::check_spec(spec).unwrap_err();
-        assert!(e.to_string().contains("state exclusion off"), "{e}");
-        assert!(TransformerPredictor::check_spec(WindowSpec::default()).is_ok());
+        assert!(matches!(
+            TransformerPredictor::check_spec(spec),
+            Err(Error::InvalidConfig {
+                field: "horizon",
+                ..
+            })
+        ));
     }
 }

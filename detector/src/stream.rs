@@ -18,8 +18,10 @@ use copre_robot::{Chain, Sample};
 use serde::{Deserialize, Serialize};
 
 use crate::artifact::ModelArtifact;
-use crate::predictor::{TorquePredictor, TransformerPredictor};
+use crate::method_predictor::MethodPredictor;
+use crate::predictor::TorquePredictor;
 use crate::score::{Aggregation, Damping, ResidualStats, score};
+use crate::temporal::{TemporalEvidence, TemporalFilter, TemporalFilterState};
 use crate::{Error, Result};
 
 /// A gap is a time step above this many sample periods.
@@ -138,10 +140,42 @@ struct Scorer {
     damping: Damping,
     aggregation: Aggregation,
     residual: Vec<f64>,
+    /// A fast or slow temporal filter of f̂ and its normalisation (`None`: instantaneous).
+    temporal: Option<(TemporalEvidence, TemporalFilterState)>,
 }
 
 impl Scorer {
-    fn score(&mut self, chain: &Chain, s: &Sample, tau_hat: &[f64]) -> (f64, Option<[f64; 3]>) {
+    /// Restarts the temporal filter (after a fault: the next scored sample opens a new stream).
+    fn restart(&mut self) {
+        if let Some((_, state)) = &mut self.temporal {
+            state.reset();
+        }
+    }
+
+    /// The score of a sample and f̂; with a temporal filter the score is its normalised
+    /// evidence over the f̂ stream since the last restart.
+    fn score(
+        &mut self,
+        chain: &Chain,
+        s: &Sample,
+        tau_hat: &[f64],
+    ) -> Result<(f64, Option<[f64; 3]>)> {
+        let (v, f) = self.instantaneous(chain, s, tau_hat);
+        match (&mut self.temporal, f) {
+            (Some((evidence, state)), Some(f)) => {
+                let raw = state.push(s.state.t_secs, &f)?;
+                Ok((evidence.normalize(raw), Some(f)))
+            }
+            _ => Ok((v, f)),
+        }
+    }
+
+    fn instantaneous(
+        &mut self,
+        chain: &Chain,
+        s: &Sample,
+        tau_hat: &[f64],
+    ) -> (f64, Option<[f64; 3]>) {
         self.residual.clear();
         let tau = &s.state.tau_nm;
         for ((m, e), b) in tau.iter().zip(tau_hat).zip(&self.stats.bias_nm) {
@@ -204,6 +238,12 @@ fn parts(artifact: &ModelArtifact, chain: &Chain) -> Result<Parts> {
             damping: c.damping,
             aggregation: c.aggregation,
             residual: Vec::new(),
+            temporal: match c.temporal {
+                Some(t) if t.filter != TemporalFilter::Instantaneous => {
+                    Some((t, TemporalFilterState::new(t.filter)?))
+                }
+                _ => None,
+            },
         },
         confirm: c.calibration.as_ref().map(|cal| Confirm {
             gamma: cal.gamma,
@@ -224,7 +264,7 @@ fn not_calibrated() -> Error {
 
 /// The detector that consumes one sample at a time.
 pub struct StreamingDetector {
-    predictor: TransformerPredictor,
+    predictor: MethodPredictor,
     chain: Chain,
     parts: Parts,
     confirm: Confirm,
@@ -278,6 +318,7 @@ impl StreamingDetector {
         if let Err(kind) = self.parts.gate.check(s) {
             self.history.clear();
             self.confirm.count = 0;
+            self.parts.scorer.restart();
             out.decision = Decision::Fault(kind);
             return Ok(out);
         }
@@ -291,7 +332,7 @@ impl StreamingDetector {
         let tau_hat = self
             .predictor
             .predict_torque_one(self.history.make_contiguous())?;
-        let (v, f) = self.parts.scorer.score(&self.chain, s, &tau_hat);
+        let (v, f) = self.parts.scorer.score(&self.chain, s, &tau_hat)?;
         out.score = Some(v);
         out.normalized = Some(v / self.confirm.gamma);
         out.force_world_n = f;
@@ -344,12 +385,13 @@ pub fn evaluate_run(
             if let Some(c) = &mut p.confirm {
                 c.count = 0;
             }
+            p.scorer.restart();
             continue;
         }
         let Some((_, tau_hat)) = next.next_if(|(t, _)| **t == i) else {
             continue;
         };
-        let (v, f) = p.scorer.score(chain, &samples[i], &tau_hat);
+        let (v, f) = p.scorer.score(chain, &samples[i], &tau_hat)?;
         out.score = Some(v);
         out.force_world_n = f;
         out.decision = match &mut p.confirm {

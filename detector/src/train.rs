@@ -18,7 +18,8 @@ use serde::{Deserialize, Serialize};
 use crate::data::{Normalizer, WindowSpec, command_features, state_features, valid_window_ends};
 use crate::dataset::RunData;
 use crate::nn::{
-    AdamW, CopreTransformer, Grads, TransformerConfig, WindowBatch, WindowModel, group_mean_weights,
+    AdamW, CopreTransformer, Decoding, Grads, TransformerConfig, WindowBatch, WindowModel,
+    group_mean_weights,
 };
 use crate::predictor::{TorquePredictor, TransformerPredictor};
 use crate::score::ResidualStats;
@@ -33,8 +34,10 @@ pub struct TrainConfig {
     pub history: usize,
     /// H, predicted samples.
     pub horizon: usize,
-    /// State exclusion (only `true` is supported by the transformer for now).
+    /// State exclusion (the paper's `true`; `false` is the ablation's "exclusion off").
     pub state_exclusion: bool,
+    /// Direct multi-step decoding (the paper's) or the ablation's autoregressive rollout.
+    pub decoding: Decoding,
     /// Most epochs (60).
     pub max_epochs: usize,
     /// Epochs without validation improvement before stopping (10).
@@ -68,6 +71,7 @@ impl Default for TrainConfig {
             history: 20,
             horizon: 3,
             state_exclusion: true,
+            decoding: Decoding::Direct,
             max_epochs: 60,
             patience: 10,
             batch_size: 256,
@@ -104,6 +108,8 @@ impl TrainConfig {
             ff: self.ff,
             history_steps: self.history,
             horizon_steps: self.horizon,
+            state_exclusion: self.state_exclusion,
+            decoding: self.decoding,
             ..TransformerConfig::paper(joints)
         }
     }
@@ -180,7 +186,7 @@ fn normalize_run(run: &RunData, norm: &Normalizer) -> NormRun {
 }
 
 /// Checks that every run has the first run's joints, in every sample.
-fn check_runs(runs: &[&RunData]) -> Result<Vec<String>> {
+pub(crate) fn check_runs(runs: &[&RunData]) -> Result<Vec<String>> {
     let first = runs.first().ok_or_else(|| Error::Data {
         path: Default::default(),
         message: "no training recordings".to_owned(),
@@ -229,7 +235,7 @@ fn check_runs(runs: &[&RunData]) -> Result<Vec<String>> {
 }
 
 /// The `(run, end)` windows of a set of runs.
-fn windows_of(runs: &[&RunData], spec: WindowSpec) -> Vec<(u32, u32)> {
+pub(crate) fn windows_of(runs: &[&RunData], spec: WindowSpec) -> Vec<(u32, u32)> {
     let mut out = Vec::new();
     for (k, r) in runs.iter().enumerate() {
         for t in valid_window_ends(r.samples.len(), spec, &r.bad_intervals) {
@@ -254,6 +260,7 @@ fn assemble(
     batch.xs.clear();
     batch.us.clear();
     batch.uf.clear();
+    batch.xq.clear();
     y.clear();
     for &(k, t) in windows {
         let r = &runs[k as usize];
@@ -263,6 +270,10 @@ fn assemble(
         batch.xs.extend_from_slice(&r.x[first * sx..(a + 1) * sx]);
         batch.us.extend_from_slice(&r.u[first * su..(a + 1) * su]);
         batch.uf.extend_from_slice(&r.u[(a + 1) * su..(t + 1) * su]);
+        if !spec.state_exclusion {
+            // Query h takes the measured state at a + h − 1.
+            batch.xq.extend_from_slice(&r.x[a * sx..t * sx]);
+        }
         y.extend_from_slice(&r.x[(a + 1) * sx..(t + 1) * sx]);
     }
 }
@@ -294,7 +305,7 @@ fn mean_loss(
 ///
 /// # Errors
 /// [`Error::Data`] when there are no runs or windows, joints differ between runs, or a sample
-/// is malformed; [`Error::Unsupported`] with state exclusion off; engine errors otherwise.
+/// is malformed; engine errors otherwise.
 pub fn train(
     train_runs: &[RunData],
     validation_runs: &[RunData],

@@ -92,6 +92,24 @@ pub enum Error {
         /// What failed.
         message: String,
     },
+    /// A configuration value is out of its valid range.
+    #[error("{name} = {value} is invalid: expected {expected}")]
+    InvalidParameter {
+        /// The parameter, with its unit (for example `dt_secs`).
+        name: &'static str,
+        /// The offending value.
+        value: f64,
+        /// What would be valid.
+        expected: &'static str,
+    },
+    /// A CAN interface is missing, down, or failed (the ARX driver's transport).
+    #[error("CAN interface `{interface}`: {message}")]
+    Can {
+        /// The interface name (for example `can0`, or `virtual`).
+        interface: String,
+        /// What is wrong and what to do about it.
+        message: String,
+    },
     /// The mass matrix is not positive definite (a model with a massless moving subtree).
     #[error("the mass matrix is not positive definite; does every moving link carry mass?")]
     SingularMassMatrix,

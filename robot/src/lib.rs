@@ -7,6 +7,7 @@
 //! on real robots.
 
 mod arm;
+pub mod arx;
 mod chain;
 mod chain_urdf;
 mod collision;
@@ -18,6 +19,7 @@ pub mod math;
 pub mod models;
 pub mod motor_codec;
 pub mod recording;
+pub mod replay;
 
 pub use self::arm::{Arm, JointCommand, JointLimit, JointLimits, JointState, Sample};
 pub use self::chain::{Chain, ChainJoint, ChainLink, JointKind, MAX_DOF};

@@ -122,7 +122,8 @@ impl ArxController {
                 tau_ff_nm: cmd.tau_ff_nm.clone(),
             },
             Some(t_secs + period_secs),
-        )
+        )?;
+        Ok(())
     }
 
     /// The SDK's latest reading.

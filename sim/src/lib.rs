@@ -56,6 +56,7 @@ pub mod bench;
 mod books;
 pub mod broad;
 pub mod controller;
+pub mod cup;
 mod ee_shape;
 mod error;
 pub mod friction;
@@ -75,6 +76,7 @@ pub mod sim_arm;
 pub mod stats;
 pub mod sway;
 pub mod trial;
+pub mod virtual_bus;
 pub mod workcell;
 
 pub use self::books::{

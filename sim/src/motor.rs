@@ -21,31 +21,8 @@ use copre_robot::motor_codec::{
     MitCommand, MotorKind, pack_dm_command, pack_ec_command, unpack_dm_command, unpack_ec_command,
 };
 
-/// One joint's MIT setpoint in physical units.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MitSetpoint {
-    /// Desired position, rad.
-    pub q_rad: f64,
-    /// Desired velocity, rad/s.
-    pub qd_rad_s: f64,
-    /// Position gain, N·m/rad (ARX: in the firmware's unit, see the module docs).
-    pub kp: f64,
-    /// Velocity gain, N·m·s/rad (ARX: in the firmware's unit).
-    pub kd: f64,
-    /// Feed-forward torque, N·m.
-    pub tau_ff_nm: f64,
-}
-
-impl MitSetpoint {
-    /// A passive setpoint: no gains, no feed-forward (the motor produces no torque).
-    pub const PASSIVE: Self = Self {
-        q_rad: 0.0,
-        qd_rad_s: 0.0,
-        kp: 0.0,
-        kd: 0.0,
-        tau_ff_nm: 0.0,
-    };
-}
+/// One joint's MIT setpoint in physical units (the robot crate's, shared with the ARX driver).
+pub use copre_robot::arx::MitSetpoint;
 
 /// A joint's motor torque at the current state together with its local slopes, so that the plant
 /// can integrate the motor's stiffness and damping implicitly.
@@ -165,6 +142,21 @@ impl ArxMotor {
             tau_ff_nm: f64::from(decoded.tau) * f64::from(factor),
         };
         frame
+    }
+
+    /// Receives an MIT command frame from the bus as the motor firmware does: decodes it and
+    /// applies it. Returns `false` (and changes nothing) for a frame that is not an MIT command
+    /// of this motor type.
+    pub fn receive_frame(&mut self, frame: &[u8; 8]) -> bool {
+        let f = copre_robot::arx::CanFrame::new(0x001, frame);
+        match copre_robot::arx::frames::decode_command(self.kind, &f) {
+            Some(sp) => {
+                self.frame = *frame;
+                self.applied = sp;
+                true
+            }
+            None => false,
+        }
     }
 
     /// The command the motor is applying (decoded from the last frame).

@@ -324,17 +324,31 @@ impl Scene {
         spec: &BoxObject,
         world_from_object: &Isometry3<f64>,
     ) -> Result<ObjectId> {
+        let [hx, hy, hz] = spec.half_extents_m;
+        let shape = SharedShape::cuboid(hx as f32, hy as f32, hz as f32);
+        self.add_object_with_shape(spec, shape, world_from_object)
+    }
+
+    /// Adds a dynamic object of any convex `shape` (object frame = its centre) at
+    /// `world_from_object`, with the mass, friction and name of `spec`; `spec.half_extents_m`
+    /// describes its bounding box for reports (a cup: a cylinder). Fails as
+    /// [`Scene::add_object`].
+    pub fn add_object_with_shape(
+        &mut self,
+        spec: &BoxObject,
+        shape: SharedShape,
+        world_from_object: &Isometry3<f64>,
+    ) -> Result<ObjectId> {
         for &h in &spec.half_extents_m {
             check_positive("half_extents_m", h)?;
         }
         check_positive("mass_kg", spec.mass_kg)?;
         check_friction("friction", spec.friction)?;
-        let [hx, hy, hz] = spec.half_extents_m;
         let body = self
             .bodies
             .insert(RigidBodyBuilder::dynamic().pose(to_pose(world_from_object)));
         let collider = self.colliders.insert_with_parent(
-            ColliderBuilder::cuboid(hx as f32, hy as f32, hz as f32)
+            ColliderBuilder::new(shape)
                 .mass(spec.mass_kg as f32)
                 .friction(spec.friction as f32)
                 .friction_combine_rule(spec.friction_rule),

@@ -374,6 +374,52 @@ impl SimArm {
         self.scene.add_object(spec, world_from_object)
     }
 
+    /// Adds a dynamic object of any convex shape to the scene (see
+    /// [`Scene::add_object_with_shape`]).
+    pub fn add_object_with_shape(
+        &mut self,
+        spec: &BoxObject,
+        shape: parry3d::shape::SharedShape,
+        world_from_object: &Isometry3,
+    ) -> Result<ObjectId> {
+        self.scene
+            .add_object_with_shape(spec, shape, world_from_object)
+    }
+
+    /// Sets what the gripper holds: `Some((shape, tip_from_held))` makes the held object part of
+    /// the kinematic end effector (one compound collider with the fingers), so the engine's
+    /// contact force on it acts on the plant like a finger contact; `None` leaves the fingers
+    /// alone. The held object's mass is not added to the plant (keep it light).
+    ///
+    /// # Errors
+    /// A scene failure.
+    pub fn set_held_object(
+        &mut self,
+        held: Option<(parry3d::shape::SharedShape, Isometry3)>,
+    ) -> Result<()> {
+        let fingers = self.ee.shared_shape();
+        match held {
+            None => self.scene.set_end_effector_at(
+                fingers,
+                &self.ee.tip_from_shape,
+                self.ee.friction,
+                &self.tip,
+            ),
+            Some((shape, tip_from_held)) => {
+                let parts = vec![
+                    (crate::scene::to_pose(&self.ee.tip_from_shape), fingers),
+                    (crate::scene::to_pose(&tip_from_held), shape),
+                ];
+                self.scene.set_end_effector_at(
+                    parry3d::shape::SharedShape::compound(parts),
+                    &Isometry3::identity(),
+                    self.ee.friction,
+                    &self.tip,
+                )
+            }
+        }
+    }
+
     /// The configuration.
     pub fn config(&self) -> &SimArmConfig {
         &self.config

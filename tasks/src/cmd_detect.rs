@@ -8,7 +8,8 @@ use clap::Args;
 use copre_detector::calibrate::CalibrationRule;
 use copre_detector::dataset::{RunData, resolve_inputs, split_by_file};
 use copre_detector::{
-    Decision, ModelArtifact, TrainConfig, dataset::Role, evaluate_run, train as train_model,
+    Decision, Method, MethodConfig, ModelArtifact, TrainConfig, dataset::Role, evaluate_run,
+    train_method,
 };
 use copre_robot::Chain;
 use copre_robot::recording::RecordingWriter;
@@ -24,6 +25,10 @@ pub struct TrainArgs {
     /// The model folder to write.
     #[arg(long)]
     pub out: PathBuf,
+    /// The detector method: copre, next, dynamics, momentum, or a predictor family of the
+    /// ablation (persistence, ridge, mlp, gru, transformer).
+    #[arg(long, default_value = "copre")]
+    pub method: String,
     /// Seed of initialisation and shuffling.
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
@@ -36,9 +41,14 @@ pub struct TrainArgs {
     /// Epochs without validation improvement before stopping.
     #[arg(long, default_value_t = 10)]
     pub patience: usize,
-    /// State exclusion: on (the paper's) or off (not supported yet by the transformer).
+    /// State exclusion: on (the paper's) or off (the ablation: decoder queries see the measured
+    /// states inside the prediction interval).
     #[arg(long, default_value = "on", value_parser = ["on", "off"])]
     pub exclusion: String,
+    /// Decoding of the transformer: direct (the paper's: all H steps at once) or
+    /// autoregressive (the ablation: one step at a time, feeding back its predicted state).
+    #[arg(long, default_value = "direct", value_parser = ["direct", "autoregressive"])]
+    pub decoding: String,
     /// The chain's base link (default: the URDF's root, or the known robot's).
     #[arg(long)]
     pub base: Option<String>,
@@ -136,20 +146,33 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
     let train_runs = read_runs(&tr)?;
     let val_runs = read_runs(&va)?;
     let chain = chain_of(&train_runs[0], a.base.as_deref(), a.tip.as_deref())?;
-    let cfg = TrainConfig {
-        seed: a.seed,
-        horizon: a.horizon,
-        max_epochs: a.epochs,
-        patience: a.patience,
-        state_exclusion: a.exclusion == "on",
-        ..TrainConfig::default()
+    let method: Method = a
+        .method
+        .parse()
+        .map_err(|e| usage(anyhow::anyhow!("--method: {e}")))?;
+    let cfg = MethodConfig {
+        train: TrainConfig {
+            seed: a.seed,
+            horizon: a.horizon,
+            max_epochs: a.epochs,
+            patience: a.patience,
+            state_exclusion: a.exclusion == "on",
+            decoding: if a.decoding == "autoregressive" {
+                copre_detector::nn::Decoding::Autoregressive
+            } else {
+                copre_detector::nn::Decoding::Direct
+            },
+            ..TrainConfig::default()
+        },
+        ..MethodConfig::default()
     };
-    let bar = indicatif::ProgressBar::new(cfg.max_epochs as u64);
+    let started = std::time::Instant::now();
+    let bar = indicatif::ProgressBar::new(cfg.train.max_epochs as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} epoch {pos}/{len} {msg}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let outcome = train_model(&train_runs, &val_runs, &cfg, &mut |e| {
+    let artifact = train_method(method, &train_runs, &val_runs, &cfg, &chain, &mut |e| {
         bar.set_position(e.epoch as u64);
         bar.set_message(format!(
             "train {:.5} val {:.5} (best {:.5}) {:.0} windows/s",
@@ -161,10 +184,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
         other => anyhow::Error::new(other),
     })?;
     bar.finish();
-    let s = outcome.summary.clone();
-    let period = train_runs[0].meta.sample_period_secs;
-    let robot = train_runs[0].meta.robot.clone();
-    let artifact = ModelArtifact::from_training(outcome, &chain, &robot, period);
+    let s = artifact.config.training.clone();
     artifact
         .save(&a.out)
         .with_context(|| format!("writing {}", a.out.display()))?;
@@ -176,8 +196,12 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
         s.validation_files.len()
     );
     println!(
-        "{} epochs, best validation loss {:.6} at epoch {}, seed {}",
-        s.epochs, s.best_val_loss, s.best_epoch, s.seed
+        "method {method}: {} epochs, best validation loss {:.6} at epoch {}, seed {}, {:.1} s",
+        s.epochs,
+        s.best_val_loss,
+        s.best_epoch,
+        s.seed,
+        started.elapsed().as_secs_f64()
     );
     println!("model written to {} (not calibrated yet)", a.out.display());
     Ok(ExitCode::SUCCESS)

@@ -2,11 +2,16 @@
 //!
 //! Exit codes: 0 success, 1 the task ran and failed, 2 bad usage or bad input.
 
+mod cmd_ablate;
 mod cmd_bench;
+mod cmd_benchmark;
 mod cmd_detect;
+mod cmd_eval;
+mod cmd_import;
 mod cmd_log;
 mod cmd_model;
 mod cmd_sim;
+mod report;
 
 use std::process::ExitCode;
 
@@ -28,6 +33,9 @@ enum Command {
     /// Inspect recordings.
     #[command(subcommand)]
     Log(cmd_log::LogCommand),
+    /// Import logs of any arm (CSV through a column map) as copre recordings.
+    #[command(subcommand)]
+    Import(cmd_import::ImportCommand),
     /// Simulate the arms and their scenes.
     #[command(subcommand)]
     Sim(cmd_sim::SimCommand),
@@ -40,6 +48,12 @@ enum Command {
     Calibrate(cmd_detect::CalibrateArgs),
     /// Run a model over a recording: contact events, and optionally a copy with its output.
     Detect(cmd_detect::DetectArgs),
+    /// The paper's detection benchmark on the simulated arms: report.md, results.json, plots.
+    Benchmark(cmd_benchmark::BenchmarkArgs),
+    /// One ablation study of the paper (same outputs as `benchmark`).
+    Ablate(cmd_ablate::AblateArgs),
+    /// Event recall, latency and FA_t of a model on labelled logs.
+    Eval(cmd_eval::EvalArgs),
 }
 
 /// An error that is the user's to fix (bad arguments or a bad input file): exit code 2.
@@ -63,11 +77,15 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Model(cmd) => cmd_model::run(cmd),
         Command::Log(cmd) => cmd_log::run(cmd),
+        Command::Import(cmd) => cmd_import::run(cmd),
         Command::Sim(cmd) => cmd_sim::run(cmd),
         Command::Bench(cmd) => cmd_bench::run(cmd),
         Command::Train(a) => cmd_detect::train(a),
         Command::Calibrate(a) => cmd_detect::calibrate(a),
         Command::Detect(a) => cmd_detect::detect(a),
+        Command::Benchmark(a) => cmd_benchmark::run(a),
+        Command::Ablate(a) => cmd_ablate::run(a),
+        Command::Eval(a) => cmd_eval::run(a),
     }
 }
 

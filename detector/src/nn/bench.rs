@@ -83,25 +83,36 @@ fn random(rng: &mut ChaCha8Rng, n: usize) -> Vec<f32> {
 
 fn random_batch(cfg: &TransformerConfig, b: usize, rng: &mut ChaCha8Rng) -> WindowBatch {
     let dims = cfg.dims();
-    WindowBatch {
+    let mut batch = WindowBatch {
         b,
         xs: random(rng, b * dims.xs_len()),
         us: random(rng, b * dims.us_len()),
         uf: random(rng, b * dims.uf_len()),
+        xq: Vec::new(),
+    };
+    if cfg.takes_query_states() {
+        batch.xq = random(rng, b * dims.xq_len());
     }
+    batch
 }
 
 /// Measures training throughput of the paper's predictor for an arm of `joints` joints on
 /// `threads` threads (batch 256).
 pub fn run_train_bench(threads: usize, joints: usize) -> Result<BenchFigures> {
+    run_train_bench_for(threads, &TransformerConfig::paper(joints))
+}
+
+/// [`run_train_bench`] for any architecture (an ablation variant, say); `joints` in the
+/// figures is `cfg.state_dim / 3`.
+pub fn run_train_bench_for(threads: usize, cfg: &TransformerConfig) -> Result<BenchFigures> {
     const BATCH: usize = 256;
     const WARMUP: usize = 3;
     const STEPS: usize = 20;
-    let cfg = TransformerConfig::paper(joints);
-    let mut model = CopreTransformer::new(&cfg, 7)?;
+    let joints = cfg.state_dim / 3;
+    let mut model = CopreTransformer::new(cfg, 7)?;
     model.set_threads(threads);
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let batch = random_batch(&cfg, BATCH, &mut rng);
+    let batch = random_batch(cfg, BATCH, &mut rng);
     let targets = random(&mut rng, BATCH * cfg.dims().out_len());
     let weights = group_mean_weights(&[(cfg.state_dim, 1.0)]);
     let mut grads = Grads::new(model.params());

@@ -5,6 +5,29 @@ use serde::{Deserialize, Serialize};
 use super::batch::WindowDims;
 use crate::{Error, Result};
 
+/// How the decoder produces its H predicted states.
+///
+/// Serialised as `"direct"` or `"autoregressive"`; a config without the field is
+/// [`Decoding::Direct`], the paper's.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Decoding {
+    /// The paper's: all H queries in one pass, each adding its predicted change to its query
+    /// state (the anchor state under state exclusion); no predicted state is fed back.
+    #[default]
+    Direct,
+    /// The ablation "autoregressive rollout" (paper Fig. ablation (g)): query 1 takes the anchor
+    /// state, query h + 1 takes the state query h predicted, one step at a time. Training
+    /// back-propagates through the rollout (the loss sees the predictions exactly as they are
+    /// used), not teacher forcing, which would make training equal to exclusion off. Requires
+    /// state exclusion: measured states inside the interval are what the rollout replaces.
+    Autoregressive,
+}
+
+fn yes() -> bool {
+    true
+}
+
 /// The transformer predictor's architecture and window sizes. [`TransformerConfig::paper`] gives
 /// the paper's values.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -30,6 +53,14 @@ pub struct TransformerConfig {
     pub command_dim: usize,
     /// The layer norms' ε (PyTorch's default 1e-5).
     pub layer_norm_eps: f32,
+    /// State exclusion (the paper's default, `true`): every decoder query takes the anchor state.
+    /// With `false` (the ablation), query h takes the measured state at `t_a + h − 1`, carried in
+    /// [`super::WindowBatch::xq`]. Absent in a config file means `true`.
+    #[serde(default = "yes")]
+    pub state_exclusion: bool,
+    /// Direct (the paper's) or autoregressive decoding. Absent in a config file means direct.
+    #[serde(default)]
+    pub decoding: Decoding,
 }
 
 impl TransformerConfig {
@@ -47,7 +78,15 @@ impl TransformerConfig {
             state_dim: 3 * joints,
             command_dim: 2 * joints,
             layer_norm_eps: 1e-5,
+            state_exclusion: true,
+            decoding: Decoding::Direct,
         }
+    }
+
+    /// Whether a batch must carry per-query states ([`super::WindowBatch::xq`]): with state
+    /// exclusion off.
+    pub fn takes_query_states(&self) -> bool {
+        !self.state_exclusion
     }
 
     /// The window sizes.
@@ -88,6 +127,14 @@ impl TransformerConfig {
                 ),
             });
         }
+        if self.decoding == Decoding::Autoregressive && !self.state_exclusion {
+            return Err(Error::InvalidConfig {
+                field: "decoding",
+                message: "autoregressive decoding feeds back predicted states in place of the \
+                          measured ones, so it needs state_exclusion = true"
+                    .to_owned(),
+            });
+        }
         if !(self.layer_norm_eps.is_finite() && self.layer_norm_eps > 0.0) {
             return Err(Error::InvalidConfig {
                 field: "layer_norm_eps",
@@ -110,6 +157,45 @@ mod tests {
         let text = serde_json::to_string(&cfg).unwrap();
         let back: TransformerConfig = serde_json::from_str(&text).unwrap();
         assert_eq!(back, cfg);
+        let variant = TransformerConfig {
+            decoding: Decoding::Autoregressive,
+            ..cfg.clone()
+        };
+        let text = serde_json::to_string(&variant).unwrap();
+        assert!(text.contains(r#""decoding":"autoregressive""#), "{text}");
+        assert_eq!(
+            serde_json::from_str::<TransformerConfig>(&text).unwrap(),
+            variant
+        );
+    }
+
+    /// A config.json written before the exclusion and decoding fields existed still loads, as the
+    /// paper's variant.
+    #[test]
+    fn configs_without_the_variant_fields_load_as_the_paper_variant() {
+        let mut value = serde_json::to_value(TransformerConfig::paper(6)).unwrap();
+        let map = value.as_object_mut().unwrap();
+        map.remove("state_exclusion");
+        map.remove("decoding");
+        let back: TransformerConfig = serde_json::from_value(value).unwrap();
+        assert!(back.state_exclusion);
+        assert_eq!(back.decoding, Decoding::Direct);
+    }
+
+    #[test]
+    fn autoregressive_decoding_without_state_exclusion_is_refused() {
+        let cfg = TransformerConfig {
+            state_exclusion: false,
+            decoding: Decoding::Autoregressive,
+            ..TransformerConfig::paper(6)
+        };
+        assert!(matches!(
+            cfg.validate(),
+            Err(Error::InvalidConfig {
+                field: "decoding",
+                ..
+            })
+        ));
     }
 
     #[test]

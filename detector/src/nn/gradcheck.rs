@@ -5,6 +5,11 @@
 //! a floor for f32 round-off: |analytic − numeric| ≤ 2e-2·max(|analytic|, |numeric|) +
 //! 40·ε_f32·(1 + |L|)/h. A wrong or missing gradient term gives relative errors of order one, far
 //! above it; the checks also insist that the sample holds non-negligible gradients.
+//!
+//! A ReLU unit whose input crosses zero within ±h makes the central difference a poor estimate
+//! of the derivative (errors of several per cent were seen on the transformer's variants, which
+//! shrink to agreement as h shrinks). An entry that fails at h is therefore checked again at
+//! h/10, with the tolerance's round-off floor scaled accordingly; a wrong gradient fails both.
 
 use rand::RngCore;
 use rand_chacha::ChaCha8Rng;
@@ -19,12 +24,17 @@ pub(crate) fn random_vec(rng: &mut ChaCha8Rng, n: usize, scale: f32) -> Vec<f32>
         .collect()
 }
 
-fn step(theta: f32) -> f32 {
-    1e-2 * theta.abs().max(1.0)
+fn step(theta: f32, scale: f32) -> f32 {
+    scale * 1e-2 * theta.abs().max(1.0)
 }
 
-fn central_difference(x: &[f32], i: usize, loss: &impl Fn(&[f32]) -> f64) -> (f64, f64) {
-    let h = step(x[i]);
+fn central_difference(
+    x: &[f32],
+    i: usize,
+    scale: f32,
+    loss: &impl Fn(&[f32]) -> f64,
+) -> (f64, f64) {
+    let h = step(x[i], scale);
     let mut xp = x.to_vec();
     xp[i] = x[i] + h;
     let lp = loss(&xp);
@@ -35,14 +45,32 @@ fn central_difference(x: &[f32], i: usize, loss: &impl Fn(&[f32]) -> f64) -> (f6
     ((lp - lm) / taken, lp.abs().max(lm.abs()))
 }
 
-fn assert_close(what: &str, analytic: f32, numeric: f64, loss_abs: f64, h: f32) {
+fn tolerance(analytic: f64, numeric: f64, loss_abs: f64, h: f32) -> f64 {
+    2e-2 * analytic.abs().max(numeric.abs())
+        + 40.0 * f64::from(f32::EPSILON) * (1.0 + loss_abs) / f64::from(h)
+}
+
+/// Checks entry `i` of `x` at step h, and again at h/10 if that fails; returns the estimate.
+fn check_entry(
+    what: &str,
+    analytic: f32,
+    x: &[f32],
+    i: usize,
+    loss: &impl Fn(&[f32]) -> f64,
+) -> f64 {
     let a = f64::from(analytic);
-    let tol = 2e-2 * a.abs().max(numeric.abs())
-        + 40.0 * f64::from(f32::EPSILON) * (1.0 + loss_abs) / f64::from(h);
+    let (numeric, loss_abs) = central_difference(x, i, 1.0, loss);
+    if (a - numeric).abs() <= tolerance(a, numeric, loss_abs, step(x[i], 1.0)) {
+        return numeric;
+    }
+    let (fine, loss_abs) = central_difference(x, i, 0.1, loss);
+    let tol = tolerance(a, fine, loss_abs, step(x[i], 0.1));
     assert!(
-        (a - numeric).abs() <= tol,
-        "{what}: analytic {a:.6e}, finite difference {numeric:.6e} (tolerance {tol:.2e})"
+        (a - fine).abs() <= tol,
+        "{what}: analytic {a:.6e}, finite difference {numeric:.6e} at step h and {fine:.6e} at \
+         h/10 (tolerance {tol:.2e})"
     );
+    fine
 }
 
 /// The indices of `len` values to check: all when `per_tensor` is `None`, else up to that many
@@ -68,15 +96,9 @@ pub(crate) fn check_param_grad(
     for (spec, _) in store.iter() {
         for i in sample(spec.id().range().len(), per_tensor, &mut rng) {
             let at = spec.id().range().start + i;
-            let (numeric, loss_abs) = central_difference(p, at, &loss);
+            let what = format!("d/d {}[{i}]", spec.name());
+            let numeric = check_entry(&what, g[at], p, at, &loss);
             largest = largest.max(numeric.abs());
-            assert_close(
-                &format!("d/d {}[{i}]", spec.name()),
-                g[at],
-                numeric,
-                loss_abs,
-                step(p[at]),
-            );
         }
     }
     assert!(largest > 1e-3, "the checked gradients are all negligible");
@@ -84,11 +106,11 @@ pub(crate) fn check_param_grad(
 
 /// Checks the analytic gradient `dx` of `loss` with respect to every entry of `x`.
 pub(crate) fn check_input_grad(x: &[f32], dx: &[f32], loss: impl Fn(&[f32]) -> f64) {
+    assert_eq!(x.len(), dx.len(), "one gradient per input");
     let mut largest = 0.0f64;
-    for i in 0..x.len() {
-        let (numeric, loss_abs) = central_difference(x, i, &loss);
+    for (i, &analytic) in dx.iter().enumerate() {
+        let numeric = check_entry(&format!("d/dx[{i}]"), analytic, x, i, &loss);
         largest = largest.max(numeric.abs());
-        assert_close(&format!("d/dx[{i}]"), dx[i], numeric, loss_abs, step(x[i]));
     }
     assert!(largest > 1e-3, "the checked gradients are all negligible");
 }

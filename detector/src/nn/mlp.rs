@@ -229,7 +229,7 @@ impl Mlp {
 
     /// Predicts one window on the calling thread into `out` (`H × SX`).
     pub fn predict_one(&self, xs: &[f32], us: &[f32], uf: &[f32], out: &mut [f32]) -> Result<()> {
-        self.single.predict_one(self, (xs, us, uf), out)
+        self.single.predict_one(self, (xs, us, &[], uf), out)
     }
 
     /// Every window of `batch` through [`Self::predict_one`]'s path: bitwise equal to streaming.
@@ -405,6 +405,7 @@ mod tests {
             xs: random_vec(&mut rng, b * dims.xs_len(), 1.0),
             us: random_vec(&mut rng, b * dims.us_len(), 1.0),
             uf: random_vec(&mut rng, b * dims.uf_len(), 1.0),
+            xq: Vec::new(),
         };
         let targets = random_vec(&mut rng, b * dims.out_len(), 1.0);
         let weights = [0.2, 0.5, 1.0];

@@ -45,7 +45,7 @@ pub mod window_model;
 pub use self::adamw::AdamW;
 pub use self::attention::{AttentionCache, AttentionScratch, MultiheadAttention};
 pub use self::batch::{WindowBatch, WindowDims};
-pub use self::config::TransformerConfig;
+pub use self::config::{Decoding, TransformerConfig};
 pub use self::decoder_layer::{DecoderLayer, DecoderLayerCache};
 pub use self::encoder_layer::{EncoderLayer, EncoderLayerCache, LayerScratch};
 pub use self::feed_forward::FeedForward;

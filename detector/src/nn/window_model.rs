@@ -33,6 +33,12 @@ pub trait WindowModel: Send + Sync {
     /// The parameters, for the optimiser.
     fn params_mut(&mut self) -> &mut ParamStore;
 
+    /// Whether batches must carry per-query states ([`WindowBatch::xq`], state exclusion off);
+    /// most models take none.
+    fn takes_query_states(&self) -> bool {
+        false
+    }
+
     /// The number of threads batch calls use.
     fn threads(&self) -> usize;
 
@@ -72,6 +78,11 @@ pub(crate) trait ShardModel: Sync {
 
     fn params(&self) -> &ParamStore;
 
+    /// Whether batches carry per-query states ([`WindowBatch::xq`]); most models take none.
+    fn takes_query_states(&self) -> bool {
+        false
+    }
+
     /// Runs the forward pass of `view`'s windows with weights `p` (the model's parameters,
     /// possibly with their transposed copy); the prediction is left in `work`.
     fn forward_shard(&self, p: Weights<'_>, view: BatchView<'_>, work: &mut Self::Work);
@@ -80,7 +91,8 @@ pub(crate) trait ShardModel: Sync {
     fn prediction<'w>(&self, work: &'w Self::Work) -> &'w [f32];
 
     /// Backward from `d_pred` (the loss gradient of the prediction): accumulates parameter
-    /// gradients into `g` and, when asked, writes the input gradients into `inputs`.
+    /// gradients into `g` and, when asked, writes the input gradients into `inputs` (whose `xq`
+    /// is sized when the model takes query states).
     fn backward_shard(
         &self,
         view: BatchView<'_>,
@@ -131,17 +143,24 @@ impl<W: Default + Send> SinglePath<W> {
         guard
     }
 
-    /// Predicts one window (`xs`, `us`, `uf`) into `out` on the calling thread.
+    /// Predicts one window (`xs`, `us`, `xq`, `uf`) into `out` on the calling thread; `xq` is
+    /// empty unless the model takes query states.
     pub(crate) fn predict_one<M: ShardModel<Work = W>>(
         &self,
         model: &M,
-        (xs, us, uf): (&[f32], &[f32], &[f32]),
+        (xs, us, xq, uf): (&[f32], &[f32], &[f32], &[f32]),
         out: &mut [f32],
     ) -> Result<()> {
         let dims = model.dims();
         check_len("xs", xs.len(), dims.xs_len())?;
         check_len("us", us.len(), dims.us_len())?;
         check_len("uf", uf.len(), dims.uf_len())?;
+        let xq_len = if model.takes_query_states() {
+            dims.xq_len()
+        } else {
+            0
+        };
+        check_len("xq", xq.len(), xq_len)?;
         check_len("prediction", out.len(), dims.out_len())?;
         let params = model.params();
         let mut guard = self.lock_fresh(params);
@@ -149,7 +168,17 @@ impl<W: Default + Send> SinglePath<W> {
             transposed, work, ..
         } = &mut *guard;
         let p = Weights::with_transposed(params.as_slice(), transposed);
-        model.forward_shard(p, BatchView { nb: 1, xs, us, uf }, work);
+        model.forward_shard(
+            p,
+            BatchView {
+                nb: 1,
+                xs,
+                us,
+                uf,
+                xq,
+            },
+            work,
+        );
         out.copy_from_slice(model.prediction(work));
         Ok(())
     }
@@ -163,7 +192,7 @@ impl<W: Default + Send> SinglePath<W> {
         batch: &WindowBatch,
     ) -> Result<Vec<f32>> {
         let dims = model.dims();
-        batch.check(dims)?;
+        batch.check(dims, model.takes_query_states())?;
         let params = model.params();
         let guard = self.lock_fresh(params);
         let p = Weights::with_transposed(params.as_slice(), &guard.transposed);
@@ -254,7 +283,7 @@ pub(crate) fn forward_batch<M: ShardModel>(
     batch: &WindowBatch,
 ) -> Result<Vec<f32>> {
     let dims = model.dims();
-    batch.check(dims)?;
+    batch.check(dims, model.takes_query_states())?;
     let ranges = shard_ranges(batch.b);
     let mut work = pool.take(ranges.len());
     let mut jobs: Vec<(&mut M::Work, Range<usize>)> = work.iter_mut().zip(ranges).collect();
@@ -294,7 +323,7 @@ pub(crate) fn loss_and_grad_batch<M: ShardModel>(
     want_inputs: bool,
 ) -> Result<(f32, Option<WindowBatch>)> {
     let dims = model.dims();
-    batch.check(dims)?;
+    batch.check(dims, model.takes_query_states())?;
     check_len("targets", targets.len(), batch.b * dims.out_len())?;
     check_len("loss weights", weights.len(), dims.state_dim)?;
     grads.check_layout(model.params())?;
@@ -323,7 +352,13 @@ pub(crate) fn loss_and_grad_batch<M: ShardModel>(
         let pred = model.prediction(job.work);
         job.d_pred.resize(pred.len(), 0.0);
         job.se = weighted_se_and_grad(pred, target, weights, rows_total, &mut job.d_pred);
-        let mut inputs = want_inputs.then(|| WindowBatch::zeros(view.nb, dims));
+        let mut inputs = want_inputs.then(|| {
+            let mut z = WindowBatch::zeros(view.nb, dims);
+            if model.takes_query_states() {
+                z.xq = vec![0.0; view.nb * dims.xq_len()];
+            }
+            z
+        });
         model.backward_shard(view, job.work, &job.d_pred, job.grad, inputs.as_mut());
         job.inputs = inputs;
     });
@@ -338,6 +373,7 @@ pub(crate) fn loss_and_grad_batch<M: ShardModel>(
                 all.xs.extend_from_slice(&part.xs);
                 all.us.extend_from_slice(&part.us);
                 all.uf.extend_from_slice(&part.uf);
+                all.xq.extend_from_slice(&part.xq);
             }
         }
         all

@@ -14,6 +14,7 @@ fn batch(cfg: &TransformerConfig) -> WindowBatch {
         xs: wave(b * dims.xs_len(), 0.3),
         us: wave(b * dims.us_len(), 0.7),
         uf: wave(b * dims.uf_len(), 1.1),
+        xq: Vec::new(),
     }
 }
 

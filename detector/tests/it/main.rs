@@ -4,9 +4,11 @@
 #![allow(clippy::unwrap_used)]
 
 mod determinism;
+mod exclusion;
 mod files;
 mod inference;
 mod learning;
+mod methods;
 mod pipeline;
 mod synthetic;
 mod torch_golden;

@@ -17,7 +17,7 @@ const DT: f64 = 0.02;
 
 /// A known linear dynamic on the ARX's six joints: q follows the command with a first-order lag,
 /// q̇ is its finite difference, τ = 3(q_cmd − q) + 0.4 q̇_cmd − 0.5 q (no noise).
-fn synthetic_run(seed: u64, n: usize) -> Vec<Sample> {
+pub fn synthetic_run(seed: u64, n: usize) -> Vec<Sample> {
     let d = 6;
     let mut q = vec![0.0; d];
     let mut out = Vec::with_capacity(n);
@@ -155,7 +155,10 @@ fn the_pipeline_learns_round_trips_and_streams_like_the_batch() {
     // Round trip, bit for bit.
     let back = ModelArtifact::load(&f.model_dir).unwrap();
     assert_eq!(back.config, f.artifact.config);
-    let (a, b) = (f.artifact.predictor.model(), back.predictor.model());
+    let (a, b) = (
+        f.artifact.predictor.as_transformer().unwrap().model(),
+        back.predictor.as_transformer().unwrap().model(),
+    );
     assert_eq!(a.params().as_slice(), b.params().as_slice());
     let cal = back.config.calibration.as_ref().unwrap();
     assert!(cal.gamma > 0.0 && cal.fa_t_per_set[0].1 == 0.0);
@@ -336,4 +339,58 @@ fn training_reproduces_bit_for_bit_with_the_seed() {
     assert_eq!(p(&a), p(&b));
     assert_eq!(a.residual, b.residual);
     assert_ne!(p(&a), p(&c));
+}
+
+#[test]
+fn a_temporal_filter_is_fitted_saved_and_streams_like_the_batch_across_faults() {
+    use copre_detector::temporal::TemporalFilter;
+    let f = fixture();
+    for filter in [TemporalFilter::paper_slow(), TemporalFilter::paper_fast()] {
+        let mut a = f.artifact.clone();
+        let scale = a
+            .set_temporal_filter(&f.chain, filter, &[&f.calibration])
+            .unwrap()
+            .scale;
+        assert!(scale > 0.0 && scale.is_finite(), "{scale}");
+        // γ was in the instantaneous score's units: it is dropped.
+        assert!(a.config.calibration.is_none());
+        a.calibrate(
+            &f.chain,
+            &[("all".into(), vec![&f.calibration])],
+            CalibrationRule::ZeroAlarm,
+        )
+        .unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        a.save(dir.path()).unwrap();
+        let back = ModelArtifact::load(dir.path()).unwrap();
+        assert_eq!(back.config, a.config);
+        assert_eq!(back.config.temporal.unwrap().filter, filter);
+
+        // The filter restarts at every fault; streaming and batch agree sample for sample.
+        let mut samples = f.calibration.samples[..200].to_vec();
+        samples[60].state.q_rad[1] = f64::NAN;
+        for s in &mut samples[130..] {
+            s.state.t_secs += 1.0;
+        }
+        let batch = evaluate_run(&back, &f.chain, &samples).unwrap();
+        let mut det = StreamingDetector::new(back.clone(), f.chain.clone()).unwrap();
+        for (s, want) in samples.iter().zip(&batch) {
+            assert_eq!(&det.push(s).unwrap(), want);
+        }
+        // The filtered score differs from the instantaneous one.
+        let inst = evaluate_run(&f.artifact, &f.chain, &samples).unwrap();
+        assert!(
+            batch
+                .iter()
+                .zip(&inst)
+                .any(|(x, y)| x.score.is_some() && x.score != y.score)
+        );
+    }
+    // A filter needs f̂: the standardised norm has none.
+    let mut a = f.artifact.clone();
+    a.config.aggregation = copre_detector::score::Aggregation::StandardizedNorm;
+    assert!(
+        a.set_temporal_filter(&f.chain, TemporalFilter::paper_slow(), &[&f.calibration])
+            .is_err()
+    );
 }

@@ -4,7 +4,8 @@
 //! q̈ = (τ − b q̇) / m, semi-implicit Euler with dt = 20 ms. The state is laid out
 //! `[q (2), q̇ (2), τ (2)]`, the command `[q_c (2), q̇_c (2)]`. Commands are smooth sums of
 //! sinusoids. Windows follow the predictor's contract: states and commands over L steps up to the
-//! anchor, the commands of the H next steps, and as targets the H next states.
+//! anchor, the commands of the H next steps, and as targets the H next states; with state
+//! exclusion off also the query states (the measured states at anchor + h − 1).
 
 use copre_detector::nn::{WindowBatch, WindowDims};
 
@@ -100,6 +101,18 @@ pub fn windows(
     state_stats: &(Vec<f32>, Vec<f32>),
     command_stats: &(Vec<f32>, Vec<f32>),
 ) -> (WindowBatch, Vec<f32>) {
+    windows_with_queries(traj, dims, state_stats, command_stats, false)
+}
+
+/// [`windows`], with the per-query measured states of state exclusion off when
+/// `query_states`.
+pub fn windows_with_queries(
+    traj: &Trajectory,
+    dims: WindowDims,
+    state_stats: &(Vec<f32>, Vec<f32>),
+    command_stats: &(Vec<f32>, Vec<f32>),
+    query_states: bool,
+) -> (WindowBatch, Vec<f32>) {
     let (l, h) = (dims.history_steps, dims.horizon_steps);
     let (sx, su) = (dims.state_dim, dims.command_dim);
     let x = normalise(&traj.states, state_stats);
@@ -118,6 +131,11 @@ pub fn windows(
             .uf
             .extend_from_slice(&u[(anchor + 1) * su..(anchor + 1 + h) * su]);
         targets.extend_from_slice(&x[(anchor + 1) * sx..(anchor + 1 + h) * sx]);
+        if query_states {
+            batch
+                .xq
+                .extend_from_slice(&x[anchor * sx..(anchor + h) * sx]);
+        }
         batch.b += 1;
     }
     (batch, targets)
@@ -137,6 +155,7 @@ pub fn gather(
         out.xs.extend_from_slice(xs);
         out.us.extend_from_slice(us);
         out.uf.extend_from_slice(uf);
+        out.xq.extend_from_slice(batch.query_states(i, dims));
         t.extend_from_slice(&targets[i * dims.out_len()..(i + 1) * dims.out_len()]);
         out.b += 1;
     }

@@ -5,7 +5,7 @@
 //! list doubles as a check that our tensor names and shapes are PyTorch's `state_dict` keys.
 
 use copre_detector::nn::{
-    CopreTransformer, Grads, TransformerConfig, WindowBatch, group_mean_weights,
+    CopreTransformer, Decoding, Grads, TransformerConfig, WindowBatch, group_mean_weights,
 };
 
 #[rustfmt::skip]
@@ -114,6 +114,8 @@ fn config() -> TransformerConfig {
         state_dim: 3,
         command_dim: 2,
         layer_norm_eps: 1e-5,
+        state_exclusion: true,
+        decoding: Decoding::Direct,
     }
 }
 
@@ -181,6 +183,7 @@ fn prediction_loss_and_gradients_match_pytorch() {
         xs: filled(b * l * 3, 0.5, 0.1),
         us: filled(b * l * 2, 0.3, 0.7),
         uf: filled(b * h * 2, 0.9, 0.2),
+        xq: Vec::new(),
     };
     let target: Vec<f32> = filled(b * h * 3, 0.21, 1.3)
         .iter()

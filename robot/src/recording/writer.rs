@@ -398,6 +398,34 @@ impl RecordingWriter {
         self.write(JOINT_COMMAND_GAINS_TOPIC, t_ns, &gains)
     }
 
+    /// Writes a command on `/joint_commands` alone, for logs that do not know the gains (an
+    /// imported file): a recording written only this way reads back with
+    /// [`CommandSource::RecordedWithoutGains`](super::CommandSource::RecordedWithoutGains) and
+    /// `kp = kd = 0`. Do not mix it with [`write_command`](Self::write_command) in one file.
+    ///
+    /// # Errors
+    /// As [`write_state`](Self::write_state).
+    pub fn write_command_without_gains(
+        &mut self,
+        t_secs: f64,
+        q_rad: &[f64],
+        qd_rad_s: &[f64],
+        tau_ff_nm: &[f64],
+    ) -> Result<()> {
+        self.check_len("JointCommand q_rad", q_rad.len())?;
+        self.check_len("JointCommand qd_rad_s", qd_rad_s.len())?;
+        self.check_len("JointCommand tau_ff_nm", tau_ff_nm.len())?;
+        let t_ns = self.time_ns(t_secs)?;
+        let msg = JointStateMsg {
+            header: self.stamp(t_ns, ""),
+            name: self.joint_names.clone(),
+            position: q_rad.to_vec(),
+            velocity: qd_rad_s.to_vec(),
+            effort: tau_ff_nm.to_vec(),
+        };
+        self.write(JOINT_COMMANDS_TOPIC, t_ns, &msg)
+    }
+
     /// Writes a sample: its command, then its state, both at the state's time.
     ///
     /// # Errors

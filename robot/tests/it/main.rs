@@ -9,4 +9,5 @@ mod energy;
 mod jacobian;
 mod model_tables;
 mod recording;
+mod replay;
 mod urdf_errors;

@@ -5,6 +5,7 @@ use copre_sim::{EeShape, PAPER_SLIDING_RESISTANCE_N, RobotKind, Scene, SceneConf
 use nalgebra::Isometry3;
 
 mod arm;
+mod arx_driver;
 mod determinism;
 mod protocol;
 

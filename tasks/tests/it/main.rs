@@ -94,6 +94,9 @@ fn bad_link_or_q_exits_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("missing.urdf"));
 }
+mod arx_driver_detector;
+mod benchmark_mini;
 mod detect_cli;
+mod import_csv;
 mod log_info;
 mod sim_to_detector;

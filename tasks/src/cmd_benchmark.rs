@@ -1,0 +1,658 @@
+//! `copre benchmark`: the paper's detection benchmark (§Experiments, Q1) on the simulated arms,
+//! from recording to `report.md`, `results.json` and the score plots.
+//!
+//! Profiles:
+//! - `paper`: the paper's protocol (`copre sim record --profile paper`: 45 contact trials),
+//!   seeds 7, 17, 27, at most 60 epochs with patience 10, plus ten contact trials (each stack
+//!   twice) at 0.05 m/s, a speed not in the training data;
+//! - `quick`: the simulator's quick protocol (five contact trials, one per stack, at 0.04 m/s),
+//!   seeds 7, 17, 27, at most 6 epochs with patience 3, five unseen-speed trials;
+//! - `tiny`: the CI miniature: the quick protocol, one seed, one epoch, CoPRE and the dynamics
+//!   baseline only, no unseen-speed trials. Its numbers only check the pipeline.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use clap::{Args, ValueEnum};
+use copre_detector::method::Method;
+use copre_robot::recording::{RecordingMeta, RecordingWriter};
+use copre_sim::protocol::{
+    Manifest, ManifestEntry, Profile, RecordConfig, Role, RunKind, prepare_output_dir, record,
+};
+use copre_sim::trial::{TrialKind, TrialSpec, run_trial};
+use copre_sim::{RobotKind, SimArmConfig};
+use serde::{Deserialize, Serialize};
+
+use crate::report::harness::{Dataset, G1_BUDGET, G1_WINDOW_SECS, TrainBudget, Variant};
+use crate::report::results::{DataRow, RESULTS_FORMAT, RESULTS_VERSION, Results, Settings, Timing};
+use crate::usage;
+
+/// The benchmark's robot argument.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RobotArg {
+    /// The ARX L5.
+    Arx,
+    /// The Unitree G1 right arm.
+    G1,
+}
+
+impl From<RobotArg> for RobotKind {
+    fn from(r: RobotArg) -> Self {
+        match r {
+            RobotArg::Arx => RobotKind::Arx,
+            RobotArg::G1 => RobotKind::G1,
+        }
+    }
+}
+
+/// How much to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BenchProfile {
+    /// The CI miniature (pipeline check only).
+    Tiny,
+    /// A few minutes: the quick protocol, three seeds, few epochs.
+    Quick,
+    /// The paper's protocol, seeds and training.
+    Paper,
+}
+
+impl BenchProfile {
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Tiny => "tiny",
+            Self::Quick => "quick",
+            Self::Paper => "paper",
+        }
+    }
+
+    /// The simulator protocol it records.
+    pub fn protocol(self) -> Profile {
+        match self {
+            Self::Paper => Profile::Paper,
+            _ => Profile::Quick,
+        }
+    }
+
+    /// Default seeds.
+    pub fn seeds(self) -> Vec<u64> {
+        match self {
+            Self::Tiny => vec![7],
+            _ => vec![7, 17, 27],
+        }
+    }
+
+    /// Training budget.
+    pub fn budget(self) -> TrainBudget {
+        match self {
+            Self::Tiny => TrainBudget {
+                max_epochs: 1,
+                patience: 1,
+            },
+            Self::Quick => TrainBudget {
+                max_epochs: 6,
+                patience: 3,
+            },
+            Self::Paper => TrainBudget {
+                max_epochs: 60,
+                patience: 10,
+            },
+        }
+    }
+
+    /// Repeats per stack of the unseen-speed trials.
+    pub fn unseen_repeats(self) -> usize {
+        match self {
+            Self::Tiny => 0,
+            Self::Quick => 1,
+            Self::Paper => 2,
+        }
+    }
+}
+
+/// The push speed of the unseen-speed trials, m/s (the protocol pushes at 0.02, 0.04, 0.06).
+pub const UNSEEN_SPEED_M_S: f64 = 0.05;
+/// The file listing the unseen-speed trials in a data folder.
+pub const EXTRA_FILE: &str = "extra_trials.json";
+
+/// Arguments of `copre benchmark`.
+#[derive(Debug, Args)]
+pub struct BenchmarkArgs {
+    /// Which robot.
+    #[arg(long, value_enum)]
+    pub robot: RobotArg,
+    /// How much to run (`tiny` is the CI miniature).
+    #[arg(long, value_enum, default_value = "quick")]
+    pub profile: BenchProfile,
+    /// Model seeds, comma-separated (default: the profile's).
+    #[arg(long, value_delimiter = ',')]
+    pub seeds: Option<Vec<u64>>,
+    /// Reuse this recording folder (a `copre sim record` output, or an earlier benchmark's
+    /// `data/`) instead of recording into OUT/data.
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// The simulated robot instance when recording.
+    #[arg(long, default_value_t = 7)]
+    pub instance_seed: u64,
+    /// Recording threads (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Output folder: report.md, results.json, plots/ (and data/ when recording).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The unseen-speed trials of a folder.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct ExtraTrials {
+    /// Their entries (role `contact`).
+    pub files: Vec<ManifestEntry>,
+}
+
+fn default_jobs() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// Records the protocol into `dir` with progress on stderr.
+fn record_protocol(
+    robot: RobotKind,
+    profile: Profile,
+    seed: u64,
+    jobs: usize,
+    dir: &Path,
+) -> anyhow::Result<Manifest> {
+    prepare_output_dir(dir).map_err(usage)?;
+    let config = RecordConfig {
+        robot,
+        seed,
+        profile,
+        scene: SimArmConfig::new(robot, 0, 0, Vec::new()).scene,
+        jobs,
+        producer: format!(
+            "copre benchmark {} (copre sim record --robot {} --seed {seed} --profile {})",
+            env!("CARGO_PKG_VERSION"),
+            robot.name(),
+            profile.name()
+        ),
+    };
+    let total = copre_sim::protocol::plan(robot, profile, seed).len();
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("recording {bar:30} {pos}/{len} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let m = record(&config, dir, &|e| {
+        bar.inc(1);
+        bar.set_message(e.file.clone());
+    })
+    .with_context(|| format!("recording into {}", dir.display()))?;
+    bar.finish_and_clear();
+    Ok(m)
+}
+
+/// Records `repeats` contact trials per stack at [`UNSEEN_SPEED_M_S`] into `dir` and lists
+/// them in `dir/extra_trials.json`.
+fn record_unseen(
+    robot: RobotKind,
+    seed: u64,
+    repeats: usize,
+    dir: &Path,
+) -> anyhow::Result<Vec<ManifestEntry>> {
+    let scene = SimArmConfig::new(robot, 0, 0, Vec::new()).scene;
+    let stacks = copre_sim::paper_stacks(scene.gravity_m_s2, scene.table_friction)?;
+    let nominal = copre_sim::sim_arm::nominal_chain(robot)?;
+    let period = SimArmConfig::new(robot, 0, 0, Vec::new()).user_period_secs;
+    let mut plan = Vec::new();
+    for r in 0..repeats {
+        for (i, s) in stacks.iter().enumerate() {
+            plan.push((r, i, s.clone()));
+        }
+    }
+    let jobs = default_jobs().min(plan.len().max(1));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<anyhow::Result<ManifestEntry>>>> =
+        plan.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| {
+                loop {
+                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some((r, _, stack)) = plan.get(k) else {
+                        break;
+                    };
+                    let result = (|| -> anyhow::Result<ManifestEntry> {
+                        let run_seed = copre_sim::rng::derive_seed(seed, 100_000 + k as u64);
+                        let file = format!(
+                            "extra_contact_{:04.0}g_v{:03.0}_r{r}.mcap",
+                            stack.mass_kg * 1000.0,
+                            UNSEEN_SPEED_M_S * 1000.0
+                        );
+                        let mut extra = std::collections::BTreeMap::new();
+                        extra.insert("role".to_owned(), "contact".to_owned());
+                        extra.insert("kind".to_owned(), "contact".to_owned());
+                        extra.insert("run_seed".to_owned(), run_seed.to_string());
+                        extra.insert("instance_seed".to_owned(), seed.to_string());
+                        extra.insert("speed_m_s".to_owned(), format!("{UNSEEN_SPEED_M_S}"));
+                        extra.insert("stack".to_owned(), stack.name.clone());
+                        extra.insert(
+                            "f_ref_n".to_owned(),
+                            format!("{}", stack.target_resistance_n),
+                        );
+                        let meta = RecordingMeta {
+                            robot: nominal.robot_name().to_owned(),
+                            joint_names: nominal.joint_names(),
+                            sample_period_secs: period,
+                            producer: format!(
+                                "copre benchmark {} (unseen-speed trial)",
+                                env!("CARGO_PKG_VERSION")
+                            ),
+                            extra,
+                        };
+                        let path = dir.join(&file);
+                        let mut w =
+                            RecordingWriter::create(&path, &meta, Some(nominal.urdf_text()))?;
+                        let mut spec = TrialSpec::new(
+                            robot,
+                            TrialKind::Contact {
+                                stack: stack.clone(),
+                                speed_m_s: UNSEEN_SPEED_M_S,
+                            },
+                            seed,
+                            run_seed,
+                        );
+                        spec.scene = scene.clone();
+                        let rep = run_trial(&spec, Some(&mut w))?;
+                        w.finish()?;
+                        Ok(ManifestEntry {
+                            file,
+                            role: Role::Contact,
+                            kind: RunKind::Contact,
+                            speed_m_s: Some(UNSEEN_SPEED_M_S),
+                            stack: Some(stack.name.clone()),
+                            stack_mass_kg: Some(stack.mass_kg),
+                            f_ref_n: Some(stack.target_resistance_n),
+                            repeat: *r,
+                            heldout_fold: None,
+                            fold: None,
+                            run_seed,
+                            duration_secs: rep.sim_secs,
+                            samples: rep.samples,
+                            push_window_secs: rep.push_window_secs,
+                            t_ref_secs: rep.t_ref_secs,
+                            contact_onset_secs: rep.contact_onset_secs,
+                            steady_push_force_n: rep.steady_push_force_n,
+                            min_table_clearance_m: rep
+                                .min_ee_clearance_m
+                                .min(rep.min_link_clearance_m),
+                            contact_steps: rep.contact_steps,
+                        })
+                    })();
+                    if let Ok(mut s) = slots[k].lock() {
+                        *s = Some(result);
+                    }
+                }
+            });
+        }
+    });
+    let mut files = Vec::new();
+    for s in slots {
+        match s.into_inner().ok().flatten() {
+            Some(Ok(e)) => files.push(e),
+            Some(Err(e)) => return Err(e.context("recording an unseen-speed trial")),
+            None => anyhow::bail!("an unseen-speed trial was not recorded"),
+        }
+    }
+    let text = serde_json::to_string_pretty(&ExtraTrials {
+        files: files.clone(),
+    })?;
+    crate::report::write_atomically(&dir.join(EXTRA_FILE), &(text + "\n"))?;
+    Ok(files)
+}
+
+/// Reads `dir/extra_trials.json` if it exists.
+pub fn read_extra(dir: &Path) -> anyhow::Result<Vec<ManifestEntry>> {
+    let path = dir.join(EXTRA_FILE);
+    if !path.is_file() {
+        return Ok(Vec::new());
+    }
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let e: ExtraTrials = serde_json::from_str(&text)
+        .map_err(|e| usage(anyhow::anyhow!("{}: {e}", path.display())))?;
+    Ok(e.files)
+}
+
+/// The data, recorded or reused, and how long recording took.
+pub struct Prepared {
+    /// The data.
+    pub dataset: Dataset,
+    /// Whether it was recorded now.
+    pub recorded: bool,
+    /// Recording time, s.
+    pub record_secs: f64,
+    /// Reading time, s.
+    pub load_secs: f64,
+    /// The command that records the same protocol.
+    pub record_command: String,
+}
+
+/// Records (into `out/data`) or reuses the data of a run, and reads it.
+///
+/// # Errors
+/// Usage errors for a bad folder; recording errors.
+pub fn prepare_data(
+    robot: RobotKind,
+    profile: BenchProfile,
+    instance_seed: u64,
+    jobs: Option<usize>,
+    data: Option<&Path>,
+    out: &Path,
+) -> anyhow::Result<Prepared> {
+    let jobs = jobs.unwrap_or_else(default_jobs);
+    if !(1..=64).contains(&jobs) {
+        return Err(usage(anyhow::anyhow!(
+            "--jobs must be in 1..=64, got {jobs}"
+        )));
+    }
+    let t0 = Instant::now();
+    let (dir, recorded) = match data {
+        Some(d) => (d.to_path_buf(), false),
+        None => {
+            let dir = out.join("data");
+            eprintln!(
+                "recording the {} protocol of the {} into {}",
+                profile.protocol().name(),
+                robot.name(),
+                dir.display()
+            );
+            record_protocol(robot, profile.protocol(), instance_seed, jobs, &dir)?;
+            if profile.unseen_repeats() > 0 {
+                eprintln!(
+                    "recording {} unseen-speed trials at {UNSEEN_SPEED_M_S} m/s",
+                    5 * profile.unseen_repeats()
+                );
+                record_unseen(robot, instance_seed, profile.unseen_repeats(), &dir)?;
+            }
+            (dir, true)
+        }
+    };
+    let record_secs = if recorded {
+        t0.elapsed().as_secs_f64()
+    } else {
+        0.0
+    };
+    let t1 = Instant::now();
+    let extra = read_extra(&dir)?;
+    let dataset = Dataset::read(&dir, &extra)?;
+    if dataset.robot != robot {
+        return Err(usage(anyhow::anyhow!(
+            "{}: recorded for the {}, not the {}",
+            dir.display(),
+            dataset.robot.name(),
+            robot.name()
+        )));
+    }
+    let m = &dataset.manifest;
+    Ok(Prepared {
+        record_command: format!(
+            "copre sim record --robot {} --seed {} --profile {} --out {}",
+            m.robot,
+            m.seed,
+            m.profile,
+            dir.display()
+        ),
+        dataset,
+        recorded,
+        record_secs,
+        load_secs: t1.elapsed().as_secs_f64(),
+    })
+}
+
+/// The data table: files per role and kind, and their use.
+pub fn data_rows(ds: &Dataset) -> Vec<DataRow> {
+    let mut rows: Vec<DataRow> = Vec::new();
+    let g1 = ds.robot == RobotKind::G1;
+    let mut add = |role: String, kind: String, samples: usize, secs: f64, used_for: &str| match rows
+        .iter_mut()
+        .find(|r| r.role == role && r.kind == kind)
+    {
+        Some(r) => {
+            r.files += 1;
+            r.samples += samples;
+            r.secs += secs;
+        }
+        None => rows.push(DataRow {
+            role,
+            kind,
+            files: 1,
+            samples,
+            secs,
+            used_for: used_for.to_owned(),
+        }),
+    };
+    let kind_name = |k: RunKind| match k {
+        RunKind::TaskMatched => "task_matched",
+        RunKind::Broad => "broad",
+        RunKind::Contact => "contact",
+    };
+    for e in &ds.manifest.files {
+        let use_ = match e.role {
+            Role::Train => "fits the predictors and the residual statistics b, σ",
+            Role::Validation => "selects the checkpoint (lowest validation loss)",
+            Role::Calibration => "sets γ (task-matched runs γ_T, broad runs γ_br)",
+            Role::HeldoutTask | Role::HeldoutBroad => "held-out FA_t only",
+            Role::Crossfit if g1 => {
+                "3-fold cross-fitting: in each fold sets γ (9 task / 3 broad) or gives held-out \
+                 FA_t (3 task / 1 broad)"
+            }
+            Role::Crossfit => "cross-fitting",
+            Role::Contact => "evaluation only (detection rates, F90, recall)",
+        };
+        let role = serde_json::to_value(e.role)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_owned))
+            .unwrap_or_default();
+        add(
+            role,
+            kind_name(e.kind).to_owned(),
+            e.samples,
+            e.duration_secs,
+            use_,
+        );
+    }
+    for t in &ds.unseen {
+        let (samples, secs) = ds.eval.get(&t.file).map_or((0, 0.0), |r| {
+            (
+                r.samples.len(),
+                r.samples.last().map_or(0.0, |s| s.state.t_secs),
+            )
+        });
+        add(
+            "extra".to_owned(),
+            format!("contact at {} m/s", t.speed_m_s),
+            samples,
+            secs,
+            "evaluation only (unseen-speed recall)",
+        );
+    }
+    rows
+}
+
+/// Settings in words for a dataset.
+pub fn settings(ds: &Dataset, budget: TrainBudget, g1_window: f64) -> Settings {
+    let (rule, window) = match ds.robot {
+        RobotKind::Arx => (
+            "ARX: the lowest γ with zero confirmed alarms on the calibration runs; γ_T on the \
+             task-matched runs, γ_br on the broad run, combined γ_B = max(γ_T, γ_br)"
+                .to_owned(),
+            "from t_ref (the geometric contact reference) to the push end; the confirmation \
+             counter restarts at t_ref"
+                .to_owned(),
+        ),
+        RobotKind::G1 => (
+            format!(
+                "G1: 3-fold cross-fitting; in each fold and seed the lowest γ with at most {} % \
+                 FA_t on the fold's task-matched calibration runs (γ_T) and on its broad runs \
+                 (γ_br), γ_B = max(γ_T, γ_br)",
+                G1_BUDGET * 100.0
+            ),
+            format!(
+                "{g1_window} s from t_ref; the confirmation counter restarts at t_ref; each \
+                 trial is evaluated with its fold's thresholds"
+            ),
+        ),
+    };
+    Settings {
+        max_epochs: budget.max_epochs,
+        patience: budget.patience,
+        k: 3,
+        skip_secs: 0.5,
+        calibration_rule: rule,
+        evaluation_window: window,
+        bootstrap_resamples: crate::report::harness::BOOTSTRAP_RESAMPLES,
+        bootstrap_seed: crate::report::harness::BOOTSTRAP_SEED,
+        instance_seed: ds.manifest.seed,
+    }
+}
+
+/// The command line of this process.
+pub fn this_command() -> String {
+    let mut args = std::env::args();
+    let _ = args.next();
+    std::iter::once("copre".to_owned())
+        .chain(args)
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The benchmark's methods for a profile.
+pub fn methods(profile: BenchProfile) -> Vec<Variant> {
+    let all = [
+        (
+            Method::Copre,
+            "transformer over L = 20 state–command pairs predicting H = 3 steps with state \
+             exclusion; score ‖f̂‖ of the noise-weighted damped Jacobian fit",
+        ),
+        (
+            Method::Next,
+            "2-layer 128-unit LSTM over q, q̇ and q_cmd − q predicting the current torque \
+             (ARX 50 samples and MSE, G1 25 and Smooth L1); score: L1 norm of the residual",
+        ),
+        (
+            Method::Dynamics,
+            "nominal RNEA of the nominal URDF (acceleration from velocity filtered with 0.10 s \
+             and a backward difference); unweighted damped Jacobian fit; no training",
+        ),
+        (
+            Method::Momentum,
+            "De Luca's generalised-momentum observer on the nominal model; unweighted damped \
+             Jacobian fit; no training (not in the paper)",
+        ),
+    ];
+    all.into_iter()
+        .filter(|(m, _)| {
+            profile != BenchProfile::Tiny || matches!(m, Method::Copre | Method::Dynamics)
+        })
+        .map(|(m, d)| Variant::method(m, d))
+        .collect()
+}
+
+/// The notes every report carries.
+pub fn standard_notes(ds: &Dataset) -> Vec<String> {
+    let mut n = vec![
+        "Recall under a payload change is not measured: the simulator's protocol has no \
+         payload option yet (the G1 plant already carries a 0–20 g hand perturbation per \
+         instance)."
+            .to_owned(),
+    ];
+    if ds.unseen.is_empty() {
+        n.push(
+            "No unseen-speed trials in this data folder (recorded by the quick and paper \
+             profiles)."
+                .to_owned(),
+        );
+    }
+    n
+}
+
+/// `copre benchmark`.
+pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
+    let start = Instant::now();
+    let robot: RobotKind = a.robot.into();
+    let seeds = a.seeds.clone().unwrap_or_else(|| a.profile.seeds());
+    if seeds.is_empty() {
+        return Err(usage(anyhow::anyhow!("--seeds: give at least one seed")));
+    }
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let prep = prepare_data(
+        robot,
+        a.profile,
+        a.instance_seed,
+        a.jobs,
+        a.data.as_deref(),
+        &a.out,
+    )?;
+    let ds = &prep.dataset;
+    eprintln!(
+        "data: {} training, {} validation, {} other runs, {} contact trials (+{} unseen-speed)",
+        ds.train.len(),
+        ds.validation.len(),
+        ds.eval.len(),
+        ds.contact.len(),
+        ds.unseen.len()
+    );
+    let budget = a.profile.budget();
+    let variants = methods(a.profile);
+    let (methods, train_secs, evaluate_secs) =
+        crate::report::harness::run_variants(ds, &variants, &seeds, budget)?;
+    let mut results = Results {
+        format: RESULTS_FORMAT.to_owned(),
+        version: RESULTS_VERSION,
+        kind: "benchmark".to_owned(),
+        study: None,
+        robot: robot.name().to_owned(),
+        profile: a.profile.name().to_owned(),
+        seeds: seeds.clone(),
+        command: this_command(),
+        commands: vec![prep.record_command.clone(), this_command()],
+        data_dir: ds.dir.display().to_string(),
+        recorded: prep.recorded,
+        settings: settings(ds, budget, G1_WINDOW_SECS),
+        data: data_rows(ds),
+        timing: Timing {
+            record_secs: prep.record_secs,
+            load_secs: prep.load_secs,
+            train_secs,
+            evaluate_secs,
+            total_secs: 0.0,
+        },
+        methods,
+        notes: standard_notes(ds),
+    };
+    results.timing.total_secs = start.elapsed().as_secs_f64();
+    crate::report::write_outputs(&a.out, &mut results)?;
+    for m in &results.methods {
+        for c in &m.calibrations {
+            println!(
+                "{:<24} {:<8} F90 {:>5} N  recall {:>5} % [{}–{}]  FA_t task {} % broad {} %",
+                m.label,
+                c.name,
+                c.f90.to_string(),
+                crate::report::markdown::pct1(c.recall.recall),
+                crate::report::markdown::pct1(c.recall.lo),
+                crate::report::markdown::pct1(c.recall.hi),
+                crate::report::markdown::pct2(c.fa_t_task),
+                crate::report::markdown::pct2(c.fa_t_broad),
+            );
+        }
+    }
+    println!(
+        "wrote {} and {} in {:.1} s",
+        a.out.join("report.md").display(),
+        a.out.join("results.json").display(),
+        results.timing.total_secs
+    );
+    Ok(ExitCode::SUCCESS)
+}

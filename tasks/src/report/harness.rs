@@ -1,0 +1,845 @@
+//! The benchmark's engine: a recorded protocol as data splits, the variants (methods and
+//! ablation arms) it trains and scores, the thresholds (task-matched γ_T, broad γ_br and combined
+//! γ_B = max(γ_T, γ_br)) from calibration runs only, and the evaluation of every contact trial in
+//! the paper's window.
+//!
+//! Data separation: training and validation runs fit the models (checkpoint selection on
+//! validation); calibration runs (ARX: role `calibration`; G1: the fold's crossfit runs not held
+//! out) set γ; held-out contact-free runs give FA_t; contact trials are only evaluated.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context as _;
+use copre_detector::calibrate::{CalibrationRule, ConfirmRule, ScoreSeries, calibrate_threshold};
+use copre_detector::dataset::RunData;
+use copre_detector::method::{Method, MethodConfig, train_method};
+use copre_detector::metrics::{
+    EvalWindow, TrialOutcome, detection_in_window, detection_rates, f90,
+    false_alarm_fraction_where, recall_with_ci,
+};
+use copre_detector::nn::Decoding;
+use copre_detector::score::Aggregation;
+use copre_detector::temporal::TemporalFilter;
+use copre_detector::{ModelArtifact, evaluate_run};
+use copre_robot::Chain;
+use copre_robot::recording::{GroundTruth, read_ground_truth};
+use copre_sim::RobotKind;
+use copre_sim::protocol::{Manifest, ManifestEntry, Role, RunKind};
+use serde::{Deserialize, Serialize};
+
+use crate::report::results::{
+    CalibrationResult, Curve, GammaRecord, GroundTruthResult, MethodResult, Summary, TrainInfo,
+};
+
+/// Bootstrap resamples of every recall CI.
+pub const BOOTSTRAP_RESAMPLES: usize = 2000;
+/// Seed of every bootstrap.
+pub const BOOTSTRAP_SEED: u64 = 20_260_101;
+/// The paper's F90 rate.
+pub const F90_RATE: f64 = 0.9;
+/// The G1 evaluation window after t_ref, s.
+pub const G1_WINDOW_SECS: f64 = 0.5;
+/// The G1 calibration FA_t budget (fraction).
+pub const G1_BUDGET: f64 = 0.01;
+/// The push speed whose trials the plots show, m/s (the paper's middle speed).
+pub const PLOT_SPEED_M_S: f64 = 0.04;
+/// Plot range around t_ref, s.
+pub const PLOT_RANGE_SECS: (f64, f64) = (-1.0, 2.0);
+
+/// A contact trial to evaluate.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ContactTrial {
+    /// File name in the data folder.
+    pub file: String,
+    /// Reference sliding resistance, N.
+    pub f_ref_n: f64,
+    /// Push speed, m/s.
+    pub speed_m_s: f64,
+    /// Geometric contact reference, s.
+    pub t_ref_secs: f64,
+    /// Commanded push end, s.
+    pub push_end_secs: f64,
+    /// First engine contact, s.
+    pub onset_secs: Option<f64>,
+    /// G1 fold evaluating it (`None`: ARX, or every fold for the extra trials).
+    pub fold: Option<usize>,
+}
+
+/// The contact-free runs of one calibration split (the ARX has one; the G1 one per fold).
+#[derive(Clone, Debug, Default)]
+pub struct Split {
+    /// G1 fold.
+    pub fold: Option<usize>,
+    /// Task-matched calibration runs.
+    pub cal_task: Vec<String>,
+    /// Broad calibration runs.
+    pub cal_broad: Vec<String>,
+    /// Held-out task-matched runs.
+    pub heldout_task: Vec<String>,
+    /// Held-out broad runs.
+    pub heldout_broad: Vec<String>,
+    /// Indices into [`Dataset::contact`] evaluated in this split.
+    pub contact: Vec<usize>,
+}
+
+/// A recorded protocol, read.
+pub struct Dataset {
+    /// The folder.
+    pub dir: PathBuf,
+    /// Which robot.
+    pub robot: RobotKind,
+    /// Its manifest.
+    pub manifest: Manifest,
+    /// Training runs.
+    pub train: Vec<RunData>,
+    /// Validation runs.
+    pub validation: Vec<RunData>,
+    /// Every other run, by file name.
+    pub eval: BTreeMap<String, RunData>,
+    /// Ground truth of the contact trials, by file name.
+    pub truth: BTreeMap<String, GroundTruth>,
+    /// The contact trials of the protocol.
+    pub contact: Vec<ContactTrial>,
+    /// Contact trials at a speed not in the training data (evaluated in every split).
+    pub unseen: Vec<ContactTrial>,
+    /// The calibration splits.
+    pub splits: Vec<Split>,
+    /// The nominal chain.
+    pub chain: Chain,
+}
+
+fn trial_of(dir: &Path, e: &ManifestEntry) -> anyhow::Result<ContactTrial> {
+    let missing = |field: &str| {
+        crate::usage(anyhow::anyhow!(
+            "{}: contact entry {} has no `{field}`",
+            dir.join(copre_sim::protocol::MANIFEST_FILE).display(),
+            e.file
+        ))
+    };
+    Ok(ContactTrial {
+        file: e.file.clone(),
+        f_ref_n: e.f_ref_n.ok_or_else(|| missing("f_ref_n"))?,
+        speed_m_s: e.speed_m_s.ok_or_else(|| missing("speed_m_s"))?,
+        t_ref_secs: e.t_ref_secs.ok_or_else(|| missing("t_ref_secs"))?,
+        push_end_secs: e
+            .push_window_secs
+            .ok_or_else(|| missing("push_window_secs"))?
+            .1,
+        onset_secs: e.contact_onset_secs,
+        fold: e.fold,
+    })
+}
+
+impl Dataset {
+    /// Reads the protocol in `dir` and the unseen-speed trials listed in `extra`
+    /// (manifest entries of files in `dir`).
+    ///
+    /// # Errors
+    /// A usage error naming the file for a missing or malformed manifest or recording.
+    pub fn read(dir: &Path, extra: &[ManifestEntry]) -> anyhow::Result<Self> {
+        let manifest = Manifest::read(dir).map_err(crate::usage)?;
+        let robot = copre_sim::protocol::robot_from_name(&manifest.robot).ok_or_else(|| {
+            crate::usage(anyhow::anyhow!(
+                "{}: robot `{}`; expected arx or g1",
+                dir.join(copre_sim::protocol::MANIFEST_FILE).display(),
+                manifest.robot
+            ))
+        })?;
+        let read = |e: &ManifestEntry| -> anyhow::Result<RunData> {
+            let kind = match e.kind {
+                RunKind::TaskMatched => "task_matched",
+                RunKind::Broad => "broad",
+                RunKind::Contact => "contact",
+            };
+            RunData::read(&dir.join(&e.file), Some(kind.to_owned())).map_err(crate::usage)
+        };
+        let (mut train, mut validation, mut eval) = (Vec::new(), Vec::new(), BTreeMap::new());
+        let mut truth = BTreeMap::new();
+        let mut contact = Vec::new();
+        for e in &manifest.files {
+            match e.role {
+                Role::Train => train.push(read(e)?),
+                Role::Validation => validation.push(read(e)?),
+                _ => {
+                    eval.insert(e.file.clone(), read(e)?);
+                }
+            }
+            if e.role == Role::Contact {
+                contact.push(trial_of(dir, e)?);
+                let gt = read_ground_truth(&dir.join(&e.file)).map_err(crate::usage)?;
+                truth.insert(e.file.clone(), gt);
+            }
+        }
+        let mut unseen = Vec::new();
+        for e in extra {
+            eval.insert(e.file.clone(), read(e)?);
+            let gt = read_ground_truth(&dir.join(&e.file)).map_err(crate::usage)?;
+            truth.insert(e.file.clone(), gt);
+            let mut t = trial_of(dir, e)?;
+            t.fold = None;
+            unseen.push(t);
+        }
+        let files = |pred: &dyn Fn(&ManifestEntry) -> bool| -> Vec<String> {
+            manifest
+                .files
+                .iter()
+                .filter(|e| pred(e))
+                .map(|e| e.file.clone())
+                .collect()
+        };
+        let splits = if manifest.folds.is_empty() {
+            vec![Split {
+                fold: None,
+                cal_task: files(&|e| e.role == Role::Calibration && e.kind == RunKind::TaskMatched),
+                cal_broad: files(&|e| e.role == Role::Calibration && e.kind == RunKind::Broad),
+                heldout_task: files(&|e| e.role == Role::HeldoutTask),
+                heldout_broad: files(&|e| e.role == Role::HeldoutBroad),
+                contact: (0..contact.len()).collect(),
+            }]
+        } else {
+            manifest
+                .folds
+                .iter()
+                .map(|f| Split {
+                    fold: Some(f.fold),
+                    cal_task: f.calibration_task.clone(),
+                    cal_broad: f.calibration_broad.clone(),
+                    heldout_task: f.heldout_task.clone(),
+                    heldout_broad: f.heldout_broad.clone(),
+                    contact: contact
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, c)| f.contact.contains(&c.file))
+                        .map(|(i, _)| i)
+                        .collect(),
+                })
+                .collect()
+        };
+        for s in &splits {
+            for f in s
+                .cal_task
+                .iter()
+                .chain(&s.cal_broad)
+                .chain(&s.heldout_task)
+                .chain(&s.heldout_broad)
+            {
+                if !eval.contains_key(f) {
+                    return Err(crate::usage(anyhow::anyhow!(
+                        "{}: split file {f} is not a listed calibration/held-out run",
+                        dir.display()
+                    )));
+                }
+            }
+            if s.cal_task.is_empty() || s.cal_broad.is_empty() {
+                return Err(crate::usage(anyhow::anyhow!(
+                    "{}: a split without task-matched or broad calibration runs",
+                    dir.display()
+                )));
+            }
+        }
+        if train.is_empty() || validation.is_empty() || contact.is_empty() {
+            return Err(crate::usage(anyhow::anyhow!(
+                "{}: need train, validation and contact runs; got {}, {} and {}",
+                dir.display(),
+                train.len(),
+                validation.len(),
+                contact.len()
+            )));
+        }
+        let chain = copre_sim::sim_arm::nominal_chain(robot)?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            robot,
+            manifest,
+            train,
+            validation,
+            eval,
+            truth,
+            contact,
+            unseen,
+            splits,
+            chain,
+        })
+    }
+
+    /// The calibration rule of the robot (ARX zero alarms; G1 1 % FA_t per motion set).
+    pub fn default_rule(&self) -> CalibrationRule {
+        match self.robot {
+            RobotKind::Arx => CalibrationRule::ZeroAlarm,
+            RobotKind::G1 => CalibrationRule::FaBudget { budget: G1_BUDGET },
+        }
+    }
+
+    /// The evaluation window of a trial: ARX t_ref to push end; G1 `g1_secs` from t_ref.
+    pub fn window(&self, t: &ContactTrial, g1_secs: f64) -> EvalWindow {
+        EvalWindow {
+            t_start_secs: t.t_ref_secs,
+            t_end_secs: match self.robot {
+                RobotKind::Arx => t.push_end_secs,
+                RobotKind::G1 => t.t_ref_secs + g1_secs,
+            },
+        }
+    }
+}
+
+/// How a model is trained: the method and the settings that change between variants.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelSpec {
+    /// The method.
+    pub method: Method,
+    /// H (CoPRE and the families).
+    pub horizon: usize,
+    /// State exclusion.
+    pub state_exclusion: bool,
+    /// Direct (the paper's) or autoregressive decoding (CoPRE's transformer only).
+    pub decoding: Decoding,
+}
+
+impl ModelSpec {
+    /// The paper's configuration of `method`.
+    pub fn of(method: Method) -> Self {
+        Self {
+            method,
+            horizon: 3,
+            state_exclusion: true,
+            decoding: Decoding::Direct,
+        }
+    }
+
+    /// A key naming the trained model (variants with equal keys share it).
+    pub fn key(&self) -> String {
+        format!(
+            "{}-h{}-x{}{}",
+            self.method,
+            self.horizon,
+            if self.state_exclusion { "on" } else { "off" },
+            match self.decoding {
+                Decoding::Direct => "",
+                Decoding::Autoregressive => "-ar",
+            }
+        )
+    }
+}
+
+/// One arm of the benchmark: a trained model, how its residuals are scored, how γ is set and
+/// the evaluation window.
+#[derive(Clone, Debug)]
+pub struct Variant {
+    /// Key (plot file names).
+    pub name: String,
+    /// Label in the report.
+    pub label: String,
+    /// What it is.
+    pub description: String,
+    /// The model.
+    pub model: ModelSpec,
+    /// Another aggregation than the method's.
+    pub aggregation: Option<Aggregation>,
+    /// Another calibration rule than the robot's.
+    pub rule: Option<CalibrationRule>,
+    /// Another G1 window than 0.5 s.
+    pub g1_window_secs: Option<f64>,
+    /// A temporal filter of the score (the ablation's fast or slow variant).
+    pub temporal: Option<TemporalFilter>,
+}
+
+impl Variant {
+    /// A benchmark method with its paper configuration.
+    pub fn method(method: Method, description: &str) -> Self {
+        Self {
+            name: method.name().to_owned(),
+            label: label_of(method).to_owned(),
+            description: description.to_owned(),
+            model: ModelSpec::of(method),
+            aggregation: None,
+            rule: None,
+            g1_window_secs: None,
+            temporal: None,
+        }
+    }
+}
+
+/// The report label of a method.
+pub fn label_of(method: Method) -> &'static str {
+    match method {
+        Method::Copre => "CoPRE",
+        Method::Next => "Neural baseline (NEXT)",
+        Method::Dynamics => "Dynamics baseline",
+        Method::Momentum => "Momentum observer",
+        Method::Persistence => "Persistence",
+        Method::Ridge => "Ridge",
+        Method::Mlp => "MLP",
+        Method::Gru => "GRU",
+        Method::Transformer => "Transformer",
+    }
+}
+
+/// Training settings of a run.
+#[derive(Clone, Copy, Debug)]
+pub struct TrainBudget {
+    /// Most epochs.
+    pub max_epochs: usize,
+    /// Patience.
+    pub patience: usize,
+}
+
+/// A trained model of one seed.
+pub struct Trained {
+    /// The artefact (uncalibrated).
+    pub artifact: ModelArtifact,
+    /// Training facts.
+    pub info: TrainInfo,
+}
+
+/// Trains `spec` for `seed` with progress on stderr.
+///
+/// # Errors
+/// The detector's training errors.
+pub fn train(
+    ds: &Dataset,
+    spec: &ModelSpec,
+    seed: u64,
+    budget: TrainBudget,
+    step: &str,
+) -> anyhow::Result<Trained> {
+    let mut cfg = MethodConfig::with_seed(seed);
+    cfg.train.max_epochs = budget.max_epochs;
+    cfg.train.patience = budget.patience;
+    cfg.train.horizon = spec.horizon;
+    cfg.train.state_exclusion = spec.state_exclusion;
+    cfg.train.decoding = spec.decoding;
+    let start = Instant::now();
+    let bar = indicatif::ProgressBar::new(budget.max_epochs as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{prefix} {bar:25} epoch {pos}/{len} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.set_prefix(step.to_owned());
+    let artifact = train_method(
+        spec.method,
+        &ds.train,
+        &ds.validation,
+        &cfg,
+        &ds.chain,
+        &mut |e| {
+            bar.set_position(e.epoch as u64);
+            bar.set_message(format!(
+                "val {:.5} (best {:.5})",
+                e.val_loss, e.best_val_loss
+            ));
+        },
+    )
+    .with_context(|| format!("training {} (seed {seed})", spec.key()))?;
+    bar.finish_and_clear();
+    let s = &artifact.config.training;
+    let info = TrainInfo {
+        seed,
+        epochs: s.epochs,
+        best_epoch: s.best_epoch,
+        best_val_loss: s.best_val_loss,
+        train_windows: s.train_windows,
+        secs: start.elapsed().as_secs_f64(),
+    };
+    eprintln!(
+        "{step} trained in {:.1} s ({} epochs, best validation loss {:.5})",
+        info.secs, info.epochs, info.best_val_loss
+    );
+    Ok(Trained { artifact, info })
+}
+
+/// A scored run: its score series and f̂ per sample.
+pub struct ScoredRun {
+    /// Times and scores.
+    pub series: ScoreSeries,
+    /// f̂ (base frame), N.
+    pub force: Vec<Option<[f64; 3]>>,
+}
+
+/// Scores every evaluation run with `artifact` under `aggregation`.
+///
+/// # Errors
+/// The detector's evaluation errors.
+pub fn score_all(
+    ds: &Dataset,
+    artifact: &ModelArtifact,
+    aggregation: Aggregation,
+) -> anyhow::Result<BTreeMap<String, ScoredRun>> {
+    let mut a = artifact.clone();
+    a.config.aggregation = aggregation;
+    a.config.calibration = None;
+    let mut out = BTreeMap::new();
+    for (file, run) in &ds.eval {
+        let outs =
+            evaluate_run(&a, &ds.chain, &run.samples).with_context(|| format!("scoring {file}"))?;
+        out.insert(
+            file.clone(),
+            ScoredRun {
+                series: ScoreSeries {
+                    t_secs: outs.iter().map(|o| o.t_secs).collect(),
+                    score: outs.iter().map(|o| o.score).collect(),
+                },
+                force: outs.iter().map(|o| o.force_world_n).collect(),
+            },
+        );
+    }
+    Ok(out)
+}
+
+/// One evaluation of one trial.
+#[derive(Clone, Debug)]
+pub struct Evaluation {
+    /// The trial's outcome.
+    pub outcome: TrialOutcome,
+    /// Whether it is an unseen-speed trial.
+    pub unseen: bool,
+    /// Latency from the contact onset, s.
+    pub latency_secs: Option<f64>,
+    /// True force magnitude at the detection, N.
+    pub true_force_n: Option<f64>,
+    /// Angle between f̂ and the true force at the detection, degrees.
+    pub angle_deg: Option<f64>,
+    /// Normalised score on the plot grid (plot-speed trials of the protocol only).
+    pub trace: Option<Vec<f64>>,
+}
+
+/// Everything one seed of one variant gives.
+pub struct SeedEval {
+    /// Thresholds per split.
+    pub gammas: Vec<GammaRecord>,
+    /// Evaluations per calibration (`task`, `combined`).
+    pub evals: [Vec<Evaluation>; 2],
+    /// Held-out (task, broad) FA_t per calibration, pooled over splits.
+    pub fa_t: [(f64, f64); 2],
+}
+
+/// The true force at `t` (the latest wrench sample at or before it).
+fn true_force_at(gt: &GroundTruth, t: f64) -> Option<[f64; 3]> {
+    let w = &gt.contact_wrench;
+    let i = w.partition_point(|(tw, _, _)| *tw <= t);
+    (i > 0).then(|| w[i - 1].1)
+}
+
+fn norm3(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+fn angle_deg(a: [f64; 3], b: [f64; 3]) -> Option<f64> {
+    let (na, nb) = (norm3(a), norm3(b));
+    if na <= 0.0 || nb <= 0.0 || !na.is_finite() || !nb.is_finite() {
+        return None;
+    }
+    let c = ((a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (na * nb)).clamp(-1.0, 1.0);
+    Some(c.acos().to_degrees())
+}
+
+/// The plot grid: times relative to t_ref, s, at the sample period.
+pub fn plot_grid(period_secs: f64) -> Vec<f64> {
+    let (a, b) = PLOT_RANGE_SECS;
+    let n = ((b - a) / period_secs).round() as usize;
+    (0..=n).map(|i| a + i as f64 * period_secs).collect()
+}
+
+/// Linear interpolation of the normalised score onto `grid` (relative to `t_ref`); NaN where
+/// the run has no score.
+fn trace(series: &ScoreSeries, gamma: f64, t_ref: f64, grid: &[f64]) -> Vec<f64> {
+    let t = &series.t_secs;
+    grid.iter()
+        .map(|g| {
+            let x = t_ref + g;
+            let i = t.partition_point(|v| *v <= x);
+            if i == 0 || i >= t.len() {
+                return f64::NAN;
+            }
+            match (series.score[i - 1], series.score[i]) {
+                (Some(a), Some(b)) => {
+                    let w = (x - t[i - 1]) / (t[i] - t[i - 1]).max(1e-12);
+                    (a + (b - a) * w) / gamma
+                }
+                _ => f64::NAN,
+            }
+        })
+        .collect()
+}
+
+/// `series` with scores divided by γ (for pooling FA_t over folds at threshold 1).
+fn normalised(series: &ScoreSeries, gamma: f64) -> ScoreSeries {
+    ScoreSeries {
+        t_secs: series.t_secs.clone(),
+        score: series.score.iter().map(|s| s.map(|v| v / gamma)).collect(),
+    }
+}
+
+/// Calibrates and evaluates one seed of a variant on its scored runs.
+pub fn evaluate_seed(
+    ds: &Dataset,
+    scored: &BTreeMap<String, ScoredRun>,
+    variant: &Variant,
+    seed: u64,
+    confirm: ConfirmRule,
+) -> SeedEval {
+    let rule = variant.rule.unwrap_or_else(|| ds.default_rule());
+    let g1_secs = variant.g1_window_secs.unwrap_or(G1_WINDOW_SECS);
+    let grid = plot_grid(ds.manifest.sample_period_secs);
+    let set = |files: &[String]| -> Vec<ScoreSeries> {
+        files
+            .iter()
+            .filter_map(|f| scored.get(f).map(|s| s.series.clone()))
+            .collect()
+    };
+    let mut gammas = Vec::new();
+    let mut evals: [Vec<Evaluation>; 2] = [Vec::new(), Vec::new()];
+    let mut held: [(Vec<ScoreSeries>, Vec<ScoreSeries>); 2] = Default::default();
+    for split in &ds.splits {
+        let g_t =
+            calibrate_threshold(&[set(&split.cal_task)], rule, confirm).max(f64::MIN_POSITIVE);
+        let g_br =
+            calibrate_threshold(&[set(&split.cal_broad)], rule, confirm).max(f64::MIN_POSITIVE);
+        let g_b = g_t.max(g_br);
+        gammas.push(GammaRecord {
+            seed,
+            fold: split.fold,
+            gamma_t: g_t,
+            gamma_br: g_br,
+            gamma_b: g_b,
+        });
+        for (c, gamma) in [g_t, g_b].into_iter().enumerate() {
+            for f in &split.heldout_task {
+                if let Some(s) = scored.get(f) {
+                    held[c].0.push(normalised(&s.series, gamma));
+                }
+            }
+            for f in &split.heldout_broad {
+                if let Some(s) = scored.get(f) {
+                    held[c].1.push(normalised(&s.series, gamma));
+                }
+            }
+            let trials = split
+                .contact
+                .iter()
+                .map(|&i| (false, &ds.contact[i]))
+                .chain(ds.unseen.iter().map(|t| (true, t)));
+            for (unseen, t) in trials {
+                let Some(s) = scored.get(&t.file) else {
+                    continue;
+                };
+                let window = ds.window(t, g1_secs);
+                let at = detection_in_window(&s.series, gamma, confirm.k, window);
+                let gt = ds.truth.get(&t.file);
+                let (mut true_force_n, mut angle) = (None, None);
+                if let (Some(ta), Some(gt)) = (at, gt)
+                    && let Some(f_true) = true_force_at(gt, ta)
+                {
+                    true_force_n = Some(norm3(f_true));
+                    let k = s.series.t_secs.partition_point(|v| *v < ta);
+                    if let Some(Some(f_hat)) = s.force.get(k) {
+                        angle = angle_deg(*f_hat, f_true);
+                    }
+                }
+                let plot = !unseen && (t.speed_m_s - PLOT_SPEED_M_S).abs() < 1e-9;
+                evals[c].push(Evaluation {
+                    outcome: TrialOutcome {
+                        trial: t.file.clone(),
+                        level: t.f_ref_n,
+                        detected: at.is_some(),
+                    },
+                    unseen,
+                    latency_secs: match (at, t.onset_secs) {
+                        (Some(a), Some(o)) => Some(a - o),
+                        _ => None,
+                    },
+                    true_force_n,
+                    angle_deg: angle,
+                    trace: plot.then(|| trace(&s.series, gamma, t.t_ref_secs, &grid)),
+                });
+            }
+        }
+    }
+    let fa = |c: usize| {
+        let one = |v: &Vec<ScoreSeries>| {
+            false_alarm_fraction_where(v, 1.0, confirm.k, confirm.skip_secs, &|_, _| true)
+        };
+        (one(&held[c].0), one(&held[c].1))
+    };
+    SeedEval {
+        gammas,
+        fa_t: [fa(0), fa(1)],
+        evals,
+    }
+}
+
+/// Pools the seeds of a variant into its result.
+pub fn summarise(
+    ds: &Dataset,
+    variant: &Variant,
+    seeds: &[u64],
+    training: Vec<TrainInfo>,
+    per_seed: &[SeedEval],
+) -> MethodResult {
+    let gammas: Vec<GammaRecord> = per_seed.iter().flat_map(|s| s.gammas.clone()).collect();
+    let mean = |f: &dyn Fn(&GammaRecord) -> f64| {
+        gammas.iter().map(f).sum::<f64>() / gammas.len().max(1) as f64
+    };
+    let gamma_ratio = mean(&|g| g.gamma_br) / mean(&|g| g.gamma_t);
+    let grid = plot_grid(ds.manifest.sample_period_secs);
+    let mut calibrations = Vec::new();
+    let mut curves = Vec::new();
+    for (c, name) in ["task", "combined"].into_iter().enumerate() {
+        let evals: Vec<&Evaluation> = per_seed.iter().flat_map(|s| &s.evals[c]).collect();
+        let main: Vec<TrialOutcome> = evals
+            .iter()
+            .filter(|e| !e.unseen)
+            .map(|e| e.outcome.clone())
+            .collect();
+        let rates = detection_rates(&main);
+        let detected: Vec<&&Evaluation> = evals
+            .iter()
+            .filter(|e| !e.unseen && e.outcome.detected)
+            .collect();
+        let vals = |f: &dyn Fn(&Evaluation) -> Option<f64>| -> Vec<f64> {
+            detected.iter().filter_map(|e| f(e)).collect()
+        };
+        let unseen: Vec<TrialOutcome> = evals
+            .iter()
+            .filter(|e| e.unseen)
+            .map(|e| e.outcome.clone())
+            .collect();
+        let ground_truth = GroundTruthResult {
+            latency_ms: Summary::of(&vals(&|e| e.latency_secs.map(|s| s * 1e3))),
+            force_at_detection_n: Summary::of(&vals(&|e| e.true_force_n)),
+            angle_deg: Summary::of(&vals(&|e| e.angle_deg)),
+            unseen_speed_recall: (!unseen.is_empty())
+                .then(|| recall_with_ci(&unseen, BOOTSTRAP_RESAMPLES, 0.95, BOOTSTRAP_SEED)),
+            unseen_speed_m_s: ds.unseen.first().map(|t| t.speed_m_s),
+        };
+        let n = per_seed.len().max(1) as f64;
+        calibrations.push(CalibrationResult {
+            name: name.to_owned(),
+            f90: f90(&rates, F90_RATE),
+            recall: recall_with_ci(&main, BOOTSTRAP_RESAMPLES, 0.95, BOOTSTRAP_SEED),
+            rates,
+            fa_t_task: per_seed.iter().map(|s| s.fa_t[c].0).sum::<f64>() / n,
+            fa_t_broad: per_seed.iter().map(|s| s.fa_t[c].1).sum::<f64>() / n,
+            ground_truth,
+        });
+        // Curves per level over the plot-speed trials.
+        let mut levels: Vec<f64> = evals.iter().map(|e| e.outcome.level).collect();
+        levels.sort_by(f64::total_cmp);
+        levels.dedup();
+        for level in levels {
+            let traces: Vec<&Vec<f64>> = evals
+                .iter()
+                .filter(|e| e.outcome.level == level)
+                .filter_map(|e| e.trace.as_ref())
+                .collect();
+            if traces.is_empty() {
+                continue;
+            }
+            let (mut m, mut lo, mut hi) = (Vec::new(), Vec::new(), Vec::new());
+            for g in 0..grid.len() {
+                let col: Vec<f64> = traces
+                    .iter()
+                    .map(|t| t[g])
+                    .filter(|v| v.is_finite())
+                    .collect();
+                if col.is_empty() {
+                    m.push(f64::NAN);
+                    lo.push(f64::NAN);
+                    hi.push(f64::NAN);
+                } else {
+                    m.push(col.iter().sum::<f64>() / col.len() as f64);
+                    lo.push(copre_detector::metrics::quantile(&col, 0.1));
+                    hi.push(copre_detector::metrics::quantile(&col, 0.9));
+                }
+            }
+            curves.push(Curve {
+                calibration: name.to_owned(),
+                level,
+                traces: traces.len(),
+                t_rel_secs: grid.clone(),
+                mean: m,
+                p10: lo,
+                p90: hi,
+            });
+        }
+    }
+    MethodResult {
+        name: variant.name.clone(),
+        label: variant.label.clone(),
+        description: variant.description.clone(),
+        seeds: seeds.to_vec(),
+        training,
+        gammas,
+        gamma_ratio,
+        calibrations,
+        plot: None,
+        curves,
+    }
+}
+
+/// Trains (once per model key and seed), scores and evaluates every variant.
+///
+/// # Errors
+/// Training and scoring errors.
+pub fn run_variants(
+    ds: &Dataset,
+    variants: &[Variant],
+    seeds: &[u64],
+    budget: TrainBudget,
+) -> anyhow::Result<(Vec<MethodResult>, f64, f64)> {
+    let (mut train_secs, mut eval_secs) = (0.0, 0.0);
+    let mut models: BTreeMap<(String, u64), Trained> = BTreeMap::new();
+    let mut results = Vec::new();
+    let total = variants.len();
+    for (vi, v) in variants.iter().enumerate() {
+        let v_seeds: Vec<u64> = if v.model.method.is_seeded() {
+            seeds.to_vec()
+        } else {
+            seeds.iter().take(1).copied().collect()
+        };
+        let mut per_seed = Vec::new();
+        let mut training = Vec::new();
+        for (si, &seed) in v_seeds.iter().enumerate() {
+            let step = format!(
+                "[{}/{total}] {} seed {seed} ({}/{})",
+                vi + 1,
+                v.label,
+                si + 1,
+                v_seeds.len()
+            );
+            let key = (v.model.key(), seed);
+            if !models.contains_key(&key) {
+                let t0 = Instant::now();
+                let t = train(ds, &v.model, seed, budget, &step)?;
+                train_secs += t0.elapsed().as_secs_f64();
+                models.insert(key.clone(), t);
+            }
+            let Some(trained) = models.get(&key) else {
+                continue;
+            };
+            training.push(trained.info.clone());
+            let t0 = Instant::now();
+            let aggregation = v.aggregation.unwrap_or(trained.artifact.config.aggregation);
+            let scored = match v.temporal {
+                Some(filter) => {
+                    // The filter's normalisation comes from the training runs, as the paper's.
+                    let mut a = trained.artifact.clone();
+                    a.config.aggregation = aggregation;
+                    let runs: Vec<&RunData> = ds.train.iter().collect();
+                    a.set_temporal_filter(&ds.chain, filter, &runs)
+                        .with_context(|| format!("fitting the {} filter", filter.name()))?;
+                    score_all(ds, &a, aggregation)?
+                }
+                None => score_all(ds, &trained.artifact, aggregation)?,
+            };
+            let confirm = trained.artifact.config.confirm;
+            per_seed.push(evaluate_seed(ds, &scored, v, seed, confirm));
+            let dt = t0.elapsed().as_secs_f64();
+            eval_secs += dt;
+            eprintln!("{step} scored and evaluated in {dt:.1} s");
+        }
+        results.push(summarise(ds, v, &v_seeds, training, &per_seed));
+    }
+    Ok((results, train_secs, eval_secs))
+}

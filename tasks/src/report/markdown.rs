@@ -1,0 +1,312 @@
+//! `report.md` from [`Results`]: every number printed comes from `results.json`, rounded as
+//! follows: rates, recall and its CI in % with one decimal ([`pct1`]), FA_t in % with two
+//! ([`pct2`]), threshold ratios with three decimals ([`ratio3`]), F90 as a level or `>max`.
+
+use std::fmt::Write as _;
+
+use super::results::{MethodResult, Results, Summary};
+
+/// A fraction as a percentage with one decimal.
+pub fn pct1(x: f64) -> String {
+    format!("{:.1}", x * 100.0)
+}
+
+/// A fraction as a percentage with two decimals.
+pub fn pct2(x: f64) -> String {
+    format!("{:.2}", x * 100.0)
+}
+
+/// A ratio with three decimals.
+pub fn ratio3(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.3}")
+    } else {
+        "n/a".to_owned()
+    }
+}
+
+fn opt1(x: Option<f64>) -> String {
+    x.map_or_else(|| "–".to_owned(), |v| format!("{v:.1}"))
+}
+
+fn spread(s: &Summary) -> String {
+    match (s.p10, s.p90) {
+        (Some(a), Some(b)) => format!("{a:.1}–{b:.1}"),
+        _ => "–".to_owned(),
+    }
+}
+
+fn cal_label(name: &str) -> &'static str {
+    match name {
+        "task" => "task-matched (γ_T)",
+        _ => "combined (γ_B)",
+    }
+}
+
+fn levels(methods: &[MethodResult]) -> Vec<f64> {
+    let mut v: Vec<f64> = methods
+        .iter()
+        .flat_map(|m| {
+            m.calibrations
+                .iter()
+                .flat_map(|c| c.rates.iter().map(|r| r.level))
+        })
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+/// The report's text.
+pub fn render(r: &Results) -> String {
+    let mut s = String::new();
+    let title = match &r.study {
+        Some(study) => format!("CoPRE ablation `{study}`"),
+        None => "CoPRE benchmark".to_owned(),
+    };
+    let _ = writeln!(
+        s,
+        "# {title}: {} (profile `{}`)\n",
+        r.robot.to_uppercase(),
+        r.profile
+    );
+    let _ = writeln!(
+        s,
+        "Simulated {} (robot instance seed {}), model seeds {:?}, total time {:.1} s. Every \
+         number below is in `results.json`.\n",
+        r.robot.to_uppercase(),
+        r.settings.instance_seed,
+        r.seeds,
+        r.timing.total_secs
+    );
+    let _ = writeln!(s, "## Commands\n\n```");
+    for c in &r.commands {
+        let _ = writeln!(s, "{c}");
+    }
+    let _ = writeln!(s, "```\n");
+
+    let _ = writeln!(s, "## Data and what it was used for\n");
+    let _ = writeln!(
+        s,
+        "Recordings in `{}` ({}).\n",
+        r.data_dir,
+        if r.recorded {
+            "recorded by this run"
+        } else {
+            "reused"
+        }
+    );
+    let _ = writeln!(
+        s,
+        "| role | kind | files | samples | time (s) | used for |\n|---|---|---:|---:|---:|---|"
+    );
+    for d in &r.data {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {:.1} | {} |",
+            d.role, d.kind, d.files, d.samples, d.secs, d.used_for
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nNothing is tuned on contact trials: models are fitted on training runs (checkpoints \
+         chosen on validation runs), every threshold comes from contact-free calibration runs \
+         only, false-alarm rates from held-out contact-free runs, and contact trials are only \
+         evaluated.\n"
+    );
+
+    let st = &r.settings;
+    let _ = writeln!(s, "## Settings\n");
+    let _ = writeln!(
+        s,
+        "- training: at most {} epochs, patience {}\n- decision: K = {} consecutive samples at or \
+         above γ; the first {} s of each contact-free run are not monitored\n- calibration: {}\n\
+         - evaluation window: {}\n- recall CI: 95 % percentile bootstrap over physical trials \
+         (seed evaluations grouped per trial), {} resamples, seed {}\n",
+        st.max_epochs,
+        st.patience,
+        st.k,
+        st.skip_secs,
+        st.calibration_rule,
+        st.evaluation_window,
+        st.bootstrap_resamples,
+        st.bootstrap_seed
+    );
+
+    let lv = levels(&r.methods);
+    let _ = writeln!(s, "## Detection rate by reference sliding resistance (%)\n");
+    for cal in ["task", "combined"] {
+        let _ = writeln!(s, "### Calibration: {}\n", cal_label(cal));
+        let mut head = "| method |".to_owned();
+        let mut rule = "|---|".to_owned();
+        for l in &lv {
+            let _ = write!(head, " {l} N |");
+            rule.push_str("---:|");
+        }
+        let _ = writeln!(s, "{head}\n{rule}");
+        for m in &r.methods {
+            let Some(c) = m.calibrations.iter().find(|c| c.name == cal) else {
+                continue;
+            };
+            let mut row = format!("| {} |", m.label);
+            for l in &lv {
+                match c.rates.iter().find(|x| x.level == *l) {
+                    Some(x) => {
+                        let _ = write!(row, " {} |", pct1(x.rate));
+                    }
+                    None => row.push_str(" – |"),
+                }
+            }
+            let _ = writeln!(s, "{row}");
+        }
+        let _ = writeln!(s);
+    }
+
+    let _ = writeln!(s, "## Operating characteristics\n");
+    let _ = writeln!(
+        s,
+        "F90: the lowest tested resistance with at least 90 % detection at that and all higher \
+         levels (`>max`: not reached). Recall pools all trials and seeds. FA_t: % of held-out \
+         contact-free time in confirmed alarm (mean over seeds).\n"
+    );
+    let _ = writeln!(
+        s,
+        "| method | calibration | F90 (N) | recall (%) | 95 % CI (%) | task FA_t (%) | broad FA_t (%) | γ_br/γ_T |\n\
+         |---|---|---:|---:|---:|---:|---:|---:|"
+    );
+    for m in &r.methods {
+        for c in &m.calibrations {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {}–{} | {} | {} | {} |",
+                m.label,
+                c.name,
+                c.f90,
+                pct1(c.recall.recall),
+                pct1(c.recall.lo),
+                pct1(c.recall.hi),
+                pct2(c.fa_t_task),
+                pct2(c.fa_t_broad),
+                ratio3(m.gamma_ratio)
+            );
+        }
+    }
+    let _ = writeln!(s);
+
+    let _ = writeln!(s, "## Beyond the paper: simulator ground truth\n");
+    let _ = writeln!(
+        s,
+        "Over detected evaluations: latency of the confirmation from the first engine contact \
+         (ms), the true contact force at the confirmation (N), and the angle between f̂ and the \
+         true force (degrees; f̂ in the arm's base frame, the force in the world frame: for the \
+         G1 the swaying torso rotates one against the other by a few degrees). Median and \
+         10–90 % range.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| method | calibration | detected | latency (ms) | 10–90 % | force (N) | 10–90 % | angle (°) | 10–90 % | unseen speed | recall (%) | 95 % CI (%) |\n\
+         |---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for m in &r.methods {
+        for c in &m.calibrations {
+            let g = &c.ground_truth;
+            let (speed, rec, ci) = match (&g.unseen_speed_recall, g.unseen_speed_m_s) {
+                (Some(u), Some(v)) => (
+                    format!("{v} m/s"),
+                    pct1(u.recall),
+                    format!("{}–{}", pct1(u.lo), pct1(u.hi)),
+                ),
+                _ => ("–".into(), "–".into(), "–".into()),
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                m.label,
+                c.name,
+                g.latency_ms.n,
+                opt1(g.latency_ms.median),
+                spread(&g.latency_ms),
+                opt1(g.force_at_detection_n.median),
+                spread(&g.force_at_detection_n),
+                opt1(g.angle_deg.median),
+                spread(&g.angle_deg),
+                speed,
+                rec,
+                ci
+            );
+        }
+    }
+    let _ = writeln!(s);
+
+    let _ = writeln!(s, "## Thresholds\n");
+    let _ = writeln!(
+        s,
+        "| method | seed | fold | γ_T | γ_br | γ_B |\n|---|---:|---:|---:|---:|---:|"
+    );
+    for m in &r.methods {
+        for g in &m.gammas {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {:.4} | {:.4} | {:.4} |",
+                m.label,
+                g.seed,
+                g.fold.map_or_else(|| "–".to_owned(), |f| f.to_string()),
+                g.gamma_t,
+                g.gamma_br,
+                g.gamma_b
+            );
+        }
+    }
+    let _ = writeln!(s);
+
+    let _ = writeln!(s, "## Plots\n");
+    let _ = writeln!(
+        s,
+        "Threshold-normalised score s/γ against time from t_ref (s), trials at 0.04 m/s: mean \
+         line and 10–90 % band over trials and seeds; orange: task-matched γ_T, blue: combined \
+         γ_B; dashed black: threshold 1; grid every 0.5 s and every unit of s/γ, the dark vertical \
+         line is t_ref. One panel per reference sliding resistance (labelled in N).\n"
+    );
+    for m in &r.methods {
+        if let Some(p) = &m.plot {
+            let _ = writeln!(s, "**{}** (`{p}`)\n\n![{}]({p})\n", m.label, m.name);
+        }
+    }
+
+    let _ = writeln!(s, "## Methods and training\n");
+    for m in &r.methods {
+        let _ = writeln!(s, "- **{}** (`{}`): {}", m.label, m.name, m.description);
+    }
+    let _ = writeln!(
+        s,
+        "\n| method | seed | epochs | best epoch | best val. loss | train windows | time (s) |\n\
+         |---|---:|---:|---:|---:|---:|---:|"
+    );
+    for m in &r.methods {
+        for t in &m.training {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {:.5} | {} | {:.1} |",
+                m.label, t.seed, t.epochs, t.best_epoch, t.best_val_loss, t.train_windows, t.secs
+            );
+        }
+    }
+    let _ = writeln!(s);
+
+    let t = &r.timing;
+    let _ = writeln!(s, "## Timing\n");
+    let _ = writeln!(
+        s,
+        "recording {:.1} s, reading {:.1} s, training {:.1} s, scoring and evaluation {:.1} s, \
+         total {:.1} s.\n",
+        t.record_secs, t.load_secs, t.train_secs, t.evaluate_secs, t.total_secs
+    );
+    if !r.notes.is_empty() {
+        let _ = writeln!(s, "## Notes\n");
+        for n in &r.notes {
+            let _ = writeln!(s, "- {n}");
+        }
+        let _ = writeln!(s);
+    }
+    s
+}

@@ -1,0 +1,249 @@
+//! `results.json`: every number `report.md` shows, and the curves behind the plots.
+//!
+//! Fractions are stored as fractions (0.741, not 74.1); the report prints them as percentages
+//! with the rounding of [`crate::report::markdown`].
+
+use copre_detector::metrics::{F90, LevelRate, RecallCi};
+use serde::{Deserialize, Serialize};
+
+/// The format name of `results.json`.
+pub const RESULTS_FORMAT: &str = "copre-benchmark-results";
+/// Its version.
+pub const RESULTS_VERSION: u32 = 1;
+
+/// The whole benchmark or ablation result.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Results {
+    /// [`RESULTS_FORMAT`].
+    pub format: String,
+    /// [`RESULTS_VERSION`].
+    pub version: u32,
+    /// `benchmark` or `ablate`.
+    pub kind: String,
+    /// The ablation study (`None` for the benchmark).
+    pub study: Option<String>,
+    /// `arx` or `g1`.
+    pub robot: String,
+    /// `tiny`, `quick` or `paper`.
+    pub profile: String,
+    /// Model seeds.
+    pub seeds: Vec<u64>,
+    /// The command line that produced it.
+    pub command: String,
+    /// The commands that reproduce the data and the results.
+    pub commands: Vec<String>,
+    /// The recording folder used.
+    pub data_dir: String,
+    /// Whether this run recorded the data (else it reused a folder).
+    pub recorded: bool,
+    /// The profile's settings.
+    pub settings: Settings,
+    /// What data was used for what.
+    pub data: Vec<DataRow>,
+    /// Wall-clock times, s.
+    pub timing: Timing,
+    /// One entry per method or variant, in report order.
+    pub methods: Vec<MethodResult>,
+    /// What could not be measured, and why.
+    pub notes: Vec<String>,
+}
+
+/// The settings of a run.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Settings {
+    /// Most training epochs.
+    pub max_epochs: usize,
+    /// Early-stopping patience.
+    pub patience: usize,
+    /// K.
+    pub k: usize,
+    /// Unmonitored start of each contact-free run, s.
+    pub skip_secs: f64,
+    /// The calibration rule in words.
+    pub calibration_rule: String,
+    /// The evaluation window in words.
+    pub evaluation_window: String,
+    /// Bootstrap resamples of the recall CI.
+    pub bootstrap_resamples: usize,
+    /// Seed of the bootstrap.
+    pub bootstrap_seed: u64,
+    /// The simulated robot instance.
+    pub instance_seed: u64,
+}
+
+/// One line of the data table: a role and kind of recordings and their use.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct DataRow {
+    /// Manifest role (or `extra` for the unseen-speed trials).
+    pub role: String,
+    /// Run kind.
+    pub kind: String,
+    /// Files.
+    pub files: usize,
+    /// Samples.
+    pub samples: usize,
+    /// Recorded time, s.
+    pub secs: f64,
+    /// What the benchmark uses them for.
+    pub used_for: String,
+}
+
+/// Wall-clock times, s.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Timing {
+    /// Recording (0 when the data was reused).
+    pub record_secs: f64,
+    /// Reading the recordings.
+    pub load_secs: f64,
+    /// Training all models.
+    pub train_secs: f64,
+    /// Scoring, calibrating and evaluating.
+    pub evaluate_secs: f64,
+    /// Everything.
+    pub total_secs: f64,
+}
+
+/// One training run.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TrainInfo {
+    /// Seed.
+    pub seed: u64,
+    /// Epochs run.
+    pub epochs: usize,
+    /// Kept epoch.
+    pub best_epoch: usize,
+    /// Its validation loss.
+    pub best_val_loss: f64,
+    /// Training windows.
+    pub train_windows: usize,
+    /// Wall-clock time, s.
+    pub secs: f64,
+}
+
+/// The thresholds of one seed (and G1 fold).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct GammaRecord {
+    /// Seed.
+    pub seed: u64,
+    /// G1 fold.
+    pub fold: Option<usize>,
+    /// γ_T, task-matched calibration.
+    pub gamma_t: f64,
+    /// γ_br, broad calibration.
+    pub gamma_br: f64,
+    /// γ_B = max(γ_T, γ_br).
+    pub gamma_b: f64,
+}
+
+/// Mean and spread of a quantity over detected evaluations.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Values.
+    pub n: usize,
+    /// Mean (NaN → null when `n` is 0).
+    pub mean: Option<f64>,
+    /// Median.
+    pub median: Option<f64>,
+    /// 10 % quantile.
+    pub p10: Option<f64>,
+    /// 90 % quantile.
+    pub p90: Option<f64>,
+}
+
+impl Summary {
+    /// The summary of `values`.
+    pub fn of(values: &[f64]) -> Self {
+        use copre_detector::metrics::quantile;
+        if values.is_empty() {
+            return Self::default();
+        }
+        let mean = values.iter().sum::<f64>() / values.len() as f64;
+        Self {
+            n: values.len(),
+            mean: Some(mean),
+            median: Some(quantile(values, 0.5)),
+            p10: Some(quantile(values, 0.1)),
+            p90: Some(quantile(values, 0.9)),
+        }
+    }
+}
+
+/// The beyond-the-paper measurements of one calibration, from the simulator's ground truth.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct GroundTruthResult {
+    /// Detection latency from physical contact onset, ms.
+    pub latency_ms: Summary,
+    /// True contact force magnitude at the detection, N.
+    pub force_at_detection_n: Summary,
+    /// Angle between f̂ and the true contact force at the detection, degrees (`n` = 0 for
+    /// scores without f̂).
+    pub angle_deg: Summary,
+    /// Recall on contact trials at a push speed not in the training data (`None` when none
+    /// were recorded).
+    pub unseen_speed_recall: Option<RecallCi>,
+    /// That speed, m/s.
+    pub unseen_speed_m_s: Option<f64>,
+}
+
+/// The results of one calibration (task-matched or combined) of a method.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CalibrationResult {
+    /// `task` (γ_T) or `combined` (γ_B).
+    pub name: String,
+    /// Detection rate per reference sliding resistance (N).
+    pub rates: Vec<LevelRate>,
+    /// F90.
+    pub f90: F90,
+    /// Overall recall and its 95 % CI.
+    pub recall: RecallCi,
+    /// Held-out task-matched FA_t (fraction), mean over seeds.
+    pub fa_t_task: f64,
+    /// Held-out broad FA_t (fraction), mean over seeds.
+    pub fa_t_broad: f64,
+    /// The ground-truth measurements.
+    pub ground_truth: GroundTruthResult,
+}
+
+/// Normalised-score curves around t_ref for one level and calibration.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Curve {
+    /// `task` or `combined`.
+    pub calibration: String,
+    /// The level, N.
+    pub level: f64,
+    /// Traces averaged (trials × seeds).
+    pub traces: usize,
+    /// Time relative to t_ref, s.
+    pub t_rel_secs: Vec<f64>,
+    /// Mean normalised score.
+    pub mean: Vec<f64>,
+    /// 10 % quantile.
+    pub p10: Vec<f64>,
+    /// 90 % quantile.
+    pub p90: Vec<f64>,
+}
+
+/// Everything about one method or variant.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct MethodResult {
+    /// Key (file names of its plots).
+    pub name: String,
+    /// Label in the report.
+    pub label: String,
+    /// What it is, in words.
+    pub description: String,
+    /// Seeds evaluated (one for methods without a seeded training).
+    pub seeds: Vec<u64>,
+    /// Training runs.
+    pub training: Vec<TrainInfo>,
+    /// Thresholds.
+    pub gammas: Vec<GammaRecord>,
+    /// mean γ_br / mean γ_T.
+    pub gamma_ratio: f64,
+    /// Task-matched and combined results.
+    pub calibrations: Vec<CalibrationResult>,
+    /// The plot of its curves (relative to the output folder), if drawn.
+    pub plot: Option<String>,
+    /// The curves.
+    pub curves: Vec<Curve>,
+}

@@ -1,0 +1,249 @@
+//! `copre import csv`: the shipped example imports with its units and signs applied and its
+//! contact labels kept as ground truth; bad maps and rows are refused naming the file, the row
+//! and the column (exit 2, nothing written); `copre train` takes imported files.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use copre_robot::recording::{CommandSource, read_ground_truth, read_recording};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn copre(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_copre"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("the copre binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn import(map: &str, csv: &[&str], out: &Path) -> Output {
+    let mut args = vec![
+        "import",
+        "csv",
+        "--map",
+        map,
+        "--urdf",
+        "robot/models/arx_l5.urdf",
+        "--out",
+        out.to_str().expect("a UTF-8 path"),
+    ];
+    args.extend_from_slice(csv);
+    copre(&args)
+}
+
+/// The example: degrees → rad, ms → s, joint 3's sign flipped, commands without gains, labels
+/// on `/ground_truth/contact_label` (rows 6–8 in contact).
+#[test]
+fn example_log_imports_with_units_and_signs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("arm_log.mcap");
+    let o = import(
+        "examples/import/arm_map.toml",
+        &["examples/import/arm_log.csv"],
+        &out,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("imported 12 rows of 6 joints"),
+        "{}",
+        text(&o)
+    );
+    let rec = read_recording(&out).unwrap();
+    assert_eq!(rec.samples.len(), 12);
+    assert_eq!(rec.command_source, CommandSource::RecordedWithoutGains);
+    assert_eq!(rec.meta.robot, "arx_l5");
+    assert!((rec.meta.sample_period_secs - 0.032).abs() < 1e-12);
+    let deg = std::f64::consts::PI / 180.0;
+    let s1 = &rec.samples[1];
+    assert!((s1.state.t_secs - 0.032).abs() < 1e-9);
+    assert!((s1.state.q_rad[0] - 1.0036 * deg).abs() < 1e-12);
+    assert!((s1.state.q_rad[1] - 51.57 * deg).abs() < 1e-12);
+    // Joint 3 is logged the other way round: -40.11° → +0.70 rad; its torque too.
+    assert!((s1.state.q_rad[2] - 40.11 * deg).abs() < 1e-12);
+    assert!((s1.state.tau_nm[2] - 5.53).abs() < 1e-12);
+    assert!((s1.state.qd_rad_s[0] - 31.2573 * deg).abs() < 1e-12);
+    assert!((s1.command.q_rad[0] - 1.9971 * deg).abs() < 1e-12);
+    assert!((s1.command.qd_rad_s[0] - 30.7831 * deg).abs() < 1e-12);
+    assert_eq!(s1.command.kp, vec![0.0; 6]);
+    let gt = read_ground_truth(&out).unwrap();
+    let labels: Vec<bool> = gt.contact_label.iter().map(|(_, c)| *c).collect();
+    let want: Vec<bool> = (0..12).map(|k| (6..=8).contains(&k)).collect();
+    assert_eq!(labels, want);
+    assert!(rec.urdf_text.unwrap().contains("joint6"));
+}
+
+#[test]
+fn bad_rows_and_maps_name_file_row_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let example = std::fs::read_to_string(root().join("examples/import/arm_log.csv")).unwrap();
+    let mut lines: Vec<String> = example.lines().map(str::to_string).collect();
+    // Line 3 of the file (the second data row): column q2 is not a number.
+    let mut cells: Vec<String> = lines[2].split(',').map(str::to_string).collect();
+    cells[2] = "abc".into();
+    lines[2] = cells.join(",");
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, lines.join("\n")).unwrap();
+    let out = dir.path().join("out.mcap");
+    let o = import(
+        "examples/import/arm_map.toml",
+        &[bad.to_str().unwrap()],
+        &out,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("bad.csv") && t.contains("row 3") && t.contains("column `q2` (#2)"),
+        "{t}"
+    );
+    assert!(!out.exists(), "a failed import leaves no file");
+
+    // A label that is not 0/1.
+    let mut lines: Vec<String> = example.lines().map(str::to_string).collect();
+    lines[5] = format!("{}2", lines[5].strip_suffix('0').unwrap());
+    let bad = dir.path().join("label.csv");
+    std::fs::write(&bad, lines.join("\n")).unwrap();
+    let o = import(
+        "examples/import/arm_map.toml",
+        &[bad.to_str().unwrap()],
+        &out,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let t = text(&o);
+    assert!(
+        t.contains("row 6") && t.contains("`in_contact`") && t.contains("not 0 or 1"),
+        "{t}"
+    );
+
+    // A map naming a column the file lacks, and a map with a joint list of the wrong length.
+    let map = std::fs::read_to_string(root().join("examples/import/arm_map.toml")).unwrap();
+    let missing = dir.path().join("missing.toml");
+    std::fs::write(&missing, map.replace("\"tau6\"", "\"torque6\"")).unwrap();
+    let o = import(
+        missing.to_str().unwrap(),
+        &["examples/import/arm_log.csv"],
+        &out,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let t = text(&o);
+    assert!(
+        t.contains("arm_log.csv") && t.contains("no column named `torque6`"),
+        "{t}"
+    );
+    let short = dir.path().join("short.toml");
+    std::fs::write(
+        &short,
+        map.replace("sign = [1, 1, -1, 1, 1, 1]", "sign = [1, -1]"),
+    )
+    .unwrap();
+    let o = import(
+        short.to_str().unwrap(),
+        &["examples/import/arm_log.csv"],
+        &out,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let t = text(&o);
+    assert!(
+        t.contains("short.toml") && t.contains("`joints.sign`") && t.contains("6 joints"),
+        "{t}"
+    );
+    assert!(!out.exists());
+}
+
+/// Two imported logs of a slow sweep with gravity torques from the URDF (rad, fixed rate, gains
+/// given): `copre train` reads them, splits them into training and validation, and trains.
+#[test]
+fn train_accepts_imported_logs() {
+    let dir = tempfile::tempdir().unwrap();
+    let chain = copre_robot::models::arx_l5().unwrap();
+    let g = copre_robot::math::default_gravity();
+    let map = dir.path().join("map.toml");
+    let cols = |p: &str| {
+        format!(
+            "[{}]",
+            (1..=6)
+                .map(|j| format!("\"{p}{j}\""))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    std::fs::write(
+        &map,
+        format!(
+            "[time]\nrate_hz = 31.25\n[columns]\nq = {}\nqd = {}\ntau = {}\nq_cmd = {}\n\
+             qd_cmd = {}\n[gains]\nkp = [80, 70, 70, 30, 30, 20]\nkd = [2, 2, 2, 1, 1, 0.7]\n",
+            cols("q"),
+            cols("qd"),
+            cols("tau"),
+            cols("qc"),
+            cols("qdc")
+        ),
+    )
+    .unwrap();
+    let mut outs = Vec::new();
+    for (f, phase) in [("a", 0.0), ("b", 1.0)] {
+        let mut csv = String::new();
+        let head: Vec<String> = ["q", "qd", "tau", "qc", "qdc"]
+            .iter()
+            .flat_map(|p| (1..=6).map(move |j| format!("{p}{j}")))
+            .collect();
+        csv.push_str(&head.join(","));
+        csv.push('\n');
+        for k in 0..400 {
+            let t = k as f64 / 31.25;
+            let w = 0.7;
+            let q: Vec<f64> = (0..6)
+                .map(|j| {
+                    [0.0, 0.9, 0.7, -1.0, 0.0, 0.0][j] + 0.2 * (w * t + phase + j as f64).sin()
+                })
+                .collect();
+            let qd: Vec<f64> = (0..6)
+                .map(|j| 0.2 * w * (w * t + phase + j as f64).cos())
+                .collect();
+            let tau = chain.gravity_torques(&q, &g);
+            let row: Vec<String> = q
+                .iter()
+                .chain(&qd)
+                .chain(tau.iter())
+                .chain(&q)
+                .chain(&qd)
+                .map(|x| format!("{x:.6}"))
+                .collect();
+            csv.push_str(&row.join(","));
+            csv.push('\n');
+        }
+        let path = dir.path().join(format!("{f}.csv"));
+        std::fs::write(&path, csv).unwrap();
+        let out = dir.path().join(format!("{f}.mcap"));
+        let o = import(map.to_str().unwrap(), &[path.to_str().unwrap()], &out);
+        assert!(o.status.success(), "{}", text(&o));
+        assert_eq!(
+            read_recording(&out).unwrap().command_source,
+            CommandSource::Recorded
+        );
+        outs.push(out);
+    }
+    let model = dir.path().join("model");
+    let o = copre(&[
+        "train",
+        "--data",
+        outs[0].to_str().unwrap(),
+        outs[1].to_str().unwrap(),
+        "--out",
+        model.to_str().unwrap(),
+        "--epochs",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("model written"), "{}", text(&o));
+}
