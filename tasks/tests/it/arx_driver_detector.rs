@@ -4,8 +4,6 @@
 //! push (the heaviest stack's sliding resistance) acts on the end effector; a detector fault then
 //! damps the arm.
 
-use std::process::Command;
-
 use copre_detector::{Decision, ModelArtifact, StreamingDetector};
 use copre_robot::arx::{ArxDriver, ArxDriverConfig, ArxModel, DampingCause, SdkMode};
 use copre_robot::math::Vector3;
@@ -16,48 +14,10 @@ use copre_sim::trial::start_configuration;
 use copre_sim::virtual_bus::{VirtualArxBus, VirtualArxBusConfig};
 use copre_sim::workcell::Workcell;
 
-fn ok(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_copre"))
-        .args(args)
-        .output()
-        .expect("the copre binary runs");
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(out.status.success(), "copre {args:?} failed:\n{text}");
-    text
-}
-
 #[test]
 fn detector_on_the_driver_detects_a_push() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    let model = dir.path().join("model");
-    let (data_s, model_s) = (data.to_str().unwrap(), model.to_str().unwrap());
-    ok(&[
-        "sim",
-        "record",
-        "--robot",
-        "arx",
-        "--out",
-        data_s,
-        "--seed",
-        "1",
-        "--profile",
-        "quick",
-    ]);
-    ok(&["train", "--data", data_s, "--out", model_s, "--epochs", "3"]);
-    ok(&[
-        "calibrate",
-        "--model",
-        model_s,
-        "--data",
-        data_s,
-        "--rule",
-        "zero-alarm",
-    ]);
+    let (_, model, _, _) = super::quick_arx_model(dir.path(), 3);
     let artifact = ModelArtifact::load(&model).unwrap();
     let chain = artifact.chain().unwrap();
     let mut detector = StreamingDetector::new(artifact, chain).unwrap();

@@ -5,27 +5,10 @@
 //! method wins. Then `copre eval` on the same recordings with a freshly trained model.
 
 use std::path::Path;
-use std::process::Command;
 
 use serde_json::Value;
 
-fn copre(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_copre"))
-        .args(args)
-        .output()
-        .expect("the copre binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = copre(args);
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(out.status.success(), "copre {args:?} failed:\n{text}");
-    text
-}
+use super::{copre, copre_ok as ok};
 
 fn pct1(x: f64) -> String {
     format!("{:.1}", x * 100.0)

@@ -16,6 +16,53 @@ fn text(out: &[u8]) -> String {
     String::from_utf8_lossy(out).into_owned()
 }
 
+/// Runs `copre ARGS` and returns its stdout and stderr together, failing the test with both when
+/// it fails.
+fn copre_ok(args: &[&str]) -> String {
+    let out = copre(args);
+    let both = format!("{}{}", text(&out.stdout), text(&out.stderr));
+    assert!(out.status.success(), "copre {args:?} failed:\n{both}");
+    both
+}
+
+/// Records the quick ARX protocol into `dir/data` (seed 1), trains CoPRE on it for `epochs`
+/// epochs into `dir/model` and calibrates it under zero alarms, as a user runs it. Returns the
+/// data and model folders and the outputs of `train` and `calibrate`.
+fn quick_arx_model(dir: &Path, epochs: usize) -> (PathBuf, PathBuf, String, String) {
+    let data = dir.join("data");
+    let model = dir.join("model");
+    let (data_s, model_s) = (
+        data.to_str().expect("a UTF-8 path"),
+        model.to_str().expect("a UTF-8 path"),
+    );
+    copre_ok(&[
+        "sim",
+        "record",
+        "--robot",
+        "arx",
+        "--out",
+        data_s,
+        "--seed",
+        "1",
+        "--profile",
+        "quick",
+    ]);
+    let epochs = epochs.to_string();
+    let train = copre_ok(&[
+        "train", "--data", data_s, "--out", model_s, "--epochs", &epochs,
+    ]);
+    let calibrate = copre_ok(&[
+        "calibrate",
+        "--model",
+        model_s,
+        "--data",
+        data_s,
+        "--rule",
+        "zero-alarm",
+    ]);
+    (data, model, train, calibrate)
+}
+
 #[test]
 fn model_check_prints_the_arx_l5() {
     let out = copre(&["model", "check", "robot/models/arx_l5.urdf"]);

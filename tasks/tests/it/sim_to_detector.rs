@@ -3,55 +3,13 @@
 //! detector once refused the manifests `copre sim record` writes (`file`, not `path`).
 
 use std::path::Path;
-use std::process::Command;
-
-fn copre(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_copre"))
-        .args(args)
-        .output()
-        .expect("the copre binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = copre(args);
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(out.status.success(), "copre {args:?} failed:\n{text}");
-    text
-}
 
 #[test]
 fn record_train_calibrate_detect() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    let model = dir.path().join("model");
-    let (data_s, model_s) = (data.to_str().unwrap(), model.to_str().unwrap());
-    ok(&[
-        "sim",
-        "record",
-        "--robot",
-        "arx",
-        "--out",
-        data_s,
-        "--seed",
-        "1",
-        "--profile",
-        "quick",
-    ]);
-    let train = ok(&["train", "--data", data_s, "--out", model_s, "--epochs", "3"]);
+    let (data, model, train, cal) = super::quick_arx_model(dir.path(), 3);
+    let model_s = model.to_str().unwrap();
     assert!(train.contains("model written"), "{train}");
-    let cal = ok(&[
-        "calibrate",
-        "--model",
-        model_s,
-        "--data",
-        data_s,
-        "--rule",
-        "zero-alarm",
-    ]);
     assert!(cal.contains("gamma ="), "{cal}");
 
     // The 1610 g stack (5.5 N): a contact event must start between t_ref and the push end.
@@ -67,7 +25,7 @@ fn record_train_calibrate_detect() {
     let t_ref = entry["t_ref_secs"].as_f64().unwrap();
     let push_end = entry["push_window_secs"][1].as_f64().unwrap();
     let file = data.join(entry["file"].as_str().unwrap());
-    let det = ok(&["detect", "--model", model_s, file.to_str().unwrap()]);
+    let det = super::copre_ok(&["detect", "--model", model_s, file.to_str().unwrap()]);
     let starts: Vec<f64> = det
         .lines()
         .filter_map(|l| l.strip_prefix("contact "))
