@@ -14,7 +14,8 @@ use copre_robot::{Chain, Sample};
 use serde::{Deserialize, Serialize};
 
 use crate::baselines::nominal::{
-    JointFriction, Nominal, check_nominal, default_gravity, nominal_friction,
+    JointFriction, Nominal, check_nominal, default_gravity, model_sizes, model_window,
+    nominal_friction,
 };
 use crate::data::WindowSpec;
 use crate::dataset::RunData;
@@ -66,19 +67,12 @@ pub struct NominalArchitecture {
 impl NominalArchitecture {
     /// The window: W samples, no horizon, no exclusion.
     pub fn window_spec(&self) -> WindowSpec {
-        WindowSpec {
-            history: self.history,
-            horizon: 0,
-            state_exclusion: false,
-        }
+        model_window(self.history)
     }
 
     /// `(field, stored, expected)` sizes for `joints` joints.
     pub fn sizes(&self, joints: usize) -> Vec<(&'static str, usize, usize)> {
-        vec![
-            ("architecture.joints", self.joints, joints),
-            ("architecture.friction", self.friction.len(), joints),
-        ]
+        model_sizes(self.joints, &self.friction, joints)
     }
 }
 

@@ -11,6 +11,7 @@ use copre_robot::Chain;
 use copre_robot::math::Vector3;
 use serde::{Deserialize, Serialize};
 
+use crate::data::WindowSpec;
 use crate::method::RobotKind;
 use crate::{Error, Result};
 
@@ -149,6 +150,28 @@ impl Nominal {
             .copied()
             .collect()
     }
+}
+
+/// The window of a model-based baseline: its last `history` samples, no horizon, no exclusion.
+pub(crate) fn model_window(history: usize) -> WindowSpec {
+    WindowSpec {
+        history,
+        horizon: 0,
+        state_exclusion: false,
+    }
+}
+
+/// `(field, stored, expected)` sizes of a model-based baseline's stored architecture for an arm
+/// of `joints` joints.
+pub(crate) fn model_sizes(
+    stored_joints: usize,
+    friction: &[JointFriction],
+    joints: usize,
+) -> Vec<(&'static str, usize, usize)> {
+    vec![
+        ("architecture.joints", stored_joints, joints),
+        ("architecture.friction", friction.len(), joints),
+    ]
 }
 
 #[cfg(test)]
