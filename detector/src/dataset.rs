@@ -32,6 +32,9 @@ pub enum Role {
     HeldoutTask,
     /// Held-out contact-free runs of broad motions.
     HeldoutBroad,
+    /// Contact-free runs the G1 protocol calibrates on by cross-fitting (the benchmark splits
+    /// them into folds); `copre train` leaves them out.
+    Crossfit,
     /// Runs with contact (evaluation only).
     Contact,
 }

@@ -52,34 +52,45 @@ pub struct CupScene {
 
 impl CupScene {
     /// The default scene: a 300 g cup 10 cm tall, 7 cm across (a small ceramic mug), μ 0.8
-    /// with the table; a 4 cm wooden block of 40 g held 15 mm below the fingertips; the spot at
-    /// (0.20, 0.25) m and the cup's centre 4 cm past it along the approach.
+    /// with the table; a 4 cm wooden block of 40 g hanging just below the closed fingertips, carried with its
+    /// bottom 55 mm above the table (so a push meets the cup above r/μ and tips it); the spot at
+    /// (0.20, 0.25) m and the cup's centre 2 cm past it along the approach (the block at the
+    /// spot would overlap the cup by 3.5 cm).
     pub fn new() -> Self {
         Self {
             cup_radius_m: 0.035,
             cup_height_m: 0.10,
-            cup_mass_kg: 0.30,
+            cup_mass_kg: 0.45,
             cup_friction: 0.8,
             block_half_extents_m: [0.02, 0.02, 0.02],
             block_mass_kg: 0.04,
-            // The block's centre 15 mm beyond the fingertips (tip x = +0.005) along the fingers.
-            tip_from_block: Isometry3::translation(0.0, 0.0, 0.0),
-            goal_xy_m: [0.20, 0.25],
-            cup_xy_m: [0.24, 0.25],
-            transport_clearance_m: 0.045,
+            // The block hangs just below the closed fingertips (tip x = +0.005, the fingers
+            // pointing down along the tip's x): its centre 21 mm further along the fingers, so
+            // 1 mm clear of the finger shape and free of it when released; block z up (−tip x),
+            // block x along the approach (tip z).
+            tip_from_block: Isometry3::from_parts(
+                Translation3::new(0.026, 0.0, 0.0),
+                UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
+                    nalgebra::Matrix3::from_columns(&[Vector3::z(), Vector3::y(), -Vector3::x()]),
+                )),
+            ),
+            goal_xy_m: [0.08, 0.25],
+            cup_xy_m: [0.10, 0.25],
+            transport_clearance_m: 0.055,
             release_clearance_m: 0.002,
         }
     }
 
-    /// A randomised scene from `seed`: the cup's centre at the spot + (U(0.02, 0.07),
-    /// U(−0.035, 0.035)) m along and across the approach, so it blocks the straight approach in
-    /// most scenes and stands clear of it in some.
+    /// A randomised scene from `seed`: the cup's centre at the spot + (U(−0.03, 0.03),
+    /// U(−0.03, 0.03)) m along and across the approach, so it always blocks the spot (the
+    /// block's 2 cm half width and the cup's 3.5 cm radius need 5.5 cm of clearance), squarely in
+    /// some scenes and with a glancing contact in others.
     pub fn randomized(seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x00c0_ffee_0000_0001);
         let mut s = Self::new();
         s.cup_xy_m = [
-            s.goal_xy_m[0] + rng.random_range(0.02..=0.07),
-            s.goal_xy_m[1] + rng.random_range(-0.035..=0.035),
+            s.goal_xy_m[0] + rng.random_range(-0.03..=0.03),
+            s.goal_xy_m[1] + rng.random_range(-0.03..=0.03),
         ];
         s
     }

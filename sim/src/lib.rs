@@ -72,6 +72,7 @@ pub mod rng;
 mod robot_kind;
 mod scene;
 pub mod sdk;
+pub mod shelf;
 pub mod sim_arm;
 pub mod stats;
 pub mod sway;

@@ -278,7 +278,7 @@ fn speed_tag(v: f64) -> String {
 
 /// Builds a plan run by run.
 struct Planner {
-    seed: u64,
+    runs_seed: u64,
     broad_secs: f64,
     g1: bool,
     runs: Vec<PlannedRun>,
@@ -300,7 +300,7 @@ fn kind_name(kind: RunKind) -> String {
 
 impl Planner {
     fn push(&mut self, mut run: PlannedRun) {
-        run.run_seed = derive_seed(self.seed, self.runs.len() as u64 + 1);
+        run.run_seed = derive_seed(self.runs_seed, self.runs.len() as u64 + 1);
         self.runs.push(run);
     }
 
@@ -379,9 +379,25 @@ impl Planner {
 
 /// The runs of `robot`'s protocol in `profile` for instance `seed`, in recording order.
 pub fn plan(robot: RobotKind, profile: Profile, seed: u64) -> Vec<PlannedRun> {
+    plan_with_runs_seed(robot, profile, seed, 0)
+}
+
+/// As [`plan`], with every run's seed (noise, jitter, broad paths) drawn afresh from
+/// `runs_seed` when it is not 0: the same robot instance, new motions and noise, so the
+/// recordings share no run with those of `runs_seed` 0.
+pub fn plan_with_runs_seed(
+    robot: RobotKind,
+    profile: Profile,
+    seed: u64,
+    runs_seed: u64,
+) -> Vec<PlannedRun> {
     let quick = profile == Profile::Quick;
     let mut p = Planner {
-        seed,
+        runs_seed: if runs_seed == 0 {
+            seed
+        } else {
+            derive_seed(seed, runs_seed ^ 0x7275_6e73_0000_0000)
+        },
         broad_secs: if quick { 15.0 } else { 120.0 },
         g1: robot == RobotKind::G1,
         runs: Vec::new(),
@@ -511,6 +527,8 @@ pub struct RecordConfig {
     pub jobs: usize,
     /// Written into each file's and the manifest's `producer`.
     pub producer: String,
+    /// 0: the runs of [`plan`]; otherwise fresh runs (see [`plan_with_runs_seed`]).
+    pub runs_seed: u64,
 }
 
 /// `x` rounded to 1e-9 of its unit, so that the manifest's numbers read back bit for bit.
@@ -614,7 +632,7 @@ pub fn record(
     prepare_output_dir(dir)?;
     let robot = config.robot;
     let stacks = paper_stacks(config.scene.gravity_m_s2, config.scene.table_friction)?;
-    let runs = plan(robot, config.profile, config.seed);
+    let runs = plan_with_runs_seed(robot, config.profile, config.seed, config.runs_seed);
     let jobs = config.jobs.clamp(1, 64).min(runs.len().max(1));
     let next = std::sync::atomic::AtomicUsize::new(0);
     let results: Vec<std::sync::Mutex<Option<Result<ManifestEntry>>>> =

@@ -363,6 +363,36 @@ impl Scene {
         Ok(ObjectId(self.objects.len() - 1))
     }
 
+    /// Adds a fixed box (a shelf's back board, a wall) at `world_from_object`: it never moves,
+    /// `spec.mass_kg` is ignored. Fails as [`Scene::add_object`] for bad sizes or friction.
+    pub fn add_fixed_object(
+        &mut self,
+        spec: &BoxObject,
+        world_from_object: &Isometry3<f64>,
+    ) -> Result<ObjectId> {
+        for &h in &spec.half_extents_m {
+            check_positive("half_extents_m", h)?;
+        }
+        check_friction("friction", spec.friction)?;
+        let [hx, hy, hz] = spec.half_extents_m;
+        let body = self
+            .bodies
+            .insert(RigidBodyBuilder::fixed().pose(to_pose(world_from_object)));
+        let collider = self.colliders.insert_with_parent(
+            ColliderBuilder::cuboid(hx as f32, hy as f32, hz as f32)
+                .friction(spec.friction as f32)
+                .friction_combine_rule(spec.friction_rule),
+            body,
+            &mut self.bodies,
+        );
+        self.objects.push(Object {
+            body,
+            collider,
+            spec: spec.clone(),
+        });
+        Ok(ObjectId(self.objects.len() - 1))
+    }
+
     fn object(&self, id: ObjectId) -> Result<&Object> {
         self.objects.get(id.0).ok_or(Error::UnknownObject {
             index: id.0,
@@ -471,7 +501,7 @@ impl Scene {
             return self
                 .objects
                 .iter()
-                .all(|o| self.bodies[o.body].is_sleeping());
+                .all(|o| self.bodies[o.body].is_fixed() || self.bodies[o.body].is_sleeping());
         };
         let col = &self.colliders[ee.collider];
         let Some(rel) = col.position_wrt_parent() else {
@@ -481,7 +511,7 @@ impl Scene {
         let ee_box = col.shape().compute_aabb(&ee_pose).loosened(margin_m as f32);
         self.objects.iter().all(|o| {
             let body = &self.bodies[o.body];
-            body.is_sleeping()
+            (body.is_fixed() || body.is_sleeping())
                 && !self.colliders[o.collider]
                     .compute_aabb()
                     .intersects(&ee_box)

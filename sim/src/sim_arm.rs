@@ -386,6 +386,18 @@ impl SimArm {
             .add_object_with_shape(spec, shape, world_from_object)
     }
 
+    /// Adds a fixed box to the scene (see [`Scene::add_fixed_object`]).
+    ///
+    /// # Errors
+    /// Bad sizes or friction.
+    pub fn add_fixed_object(
+        &mut self,
+        spec: &BoxObject,
+        world_from_object: &Isometry3,
+    ) -> Result<ObjectId> {
+        self.scene.add_fixed_object(spec, world_from_object)
+    }
+
     /// Sets what the gripper holds: `Some((shape, tip_from_held))` makes the held object part of
     /// the kinematic end effector (one compound collider with the fingers), so the engine's
     /// contact force on it acts on the plant like a finger contact; `None` leaves the fingers

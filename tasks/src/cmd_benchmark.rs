@@ -176,6 +176,7 @@ fn record_protocol(
             robot.name(),
             profile.name()
         ),
+        runs_seed: 0,
     };
     let total = copre_sim::protocol::plan(robot, profile, seed).len();
     let bar = indicatif::ProgressBar::new(total as u64);

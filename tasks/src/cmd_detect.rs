@@ -19,7 +19,9 @@ use crate::usage;
 /// Arguments of `copre train`.
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// Data: folders (with a manifest.json, or every .mcap), manifests or recordings.
+    /// Data: folders (with a manifest.json, or every .mcap), manifests or recordings. Manifests
+    /// give the training and validation roles; recordings no manifest names are split by file
+    /// (the last fifth validates) and join them.
     #[arg(long, required = true, num_args = 1..)]
     pub data: Vec<PathBuf>,
     /// The model folder to write.
@@ -63,7 +65,8 @@ pub struct CalibrateArgs {
     /// The model folder.
     #[arg(long)]
     pub model: PathBuf,
-    /// Calibration data (manifest role "calibration", or explicit recordings).
+    /// Calibration data: from manifests the role "calibration", and every recording no manifest
+    /// names.
     #[arg(long, required = true, num_args = 1..)]
     pub data: Vec<PathBuf>,
     /// `zero-alarm` or `fa-budget=1%`.
@@ -131,10 +134,12 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
             None => loose.push(path),
         }
     }
-    if tr.is_empty() && va.is_empty() {
+    // Recordings no manifest names (the user's own task logs, say) are split by file and join
+    // the manifests' training and validation sets.
+    if !loose.is_empty() {
         let (t, v) = split_by_file(&loose);
-        tr = t.into_iter().map(|p| (p, None)).collect();
-        va = v.into_iter().map(|p| (p, None)).collect();
+        tr.extend(t.into_iter().map(|p| (p, None)));
+        va.extend(v.into_iter().map(|p| (p, None)));
     }
     if tr.is_empty() || va.is_empty() {
         return Err(usage(anyhow::anyhow!(
@@ -235,10 +240,10 @@ pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
     let mut artifact = ModelArtifact::load(&a.model).map_err(usage)?;
     let chain = artifact.chain().map_err(usage)?;
     let files = resolve_inputs(&a.data).map_err(usage)?;
-    let any_role = files.iter().any(|(_, r, _)| r.is_some());
+    // From manifests, the calibration role; recordings no manifest names, all of them.
     let chosen: Vec<(PathBuf, Option<String>)> = files
         .into_iter()
-        .filter(|(_, r, _)| !any_role || *r == Some(Role::Calibration))
+        .filter(|(_, r, _)| r.is_none() || *r == Some(Role::Calibration))
         .map(|(p, _, k)| (p, k))
         .collect();
     if chosen.is_empty() {

@@ -107,6 +107,11 @@ pub enum SimCommand {
         /// Worker threads (the files do not depend on it).
         #[arg(long)]
         jobs: Option<usize>,
+        /// 0: the runs `--seed` alone gives; any other value draws fresh runs (noise, jitter,
+        /// broad paths) on the same robot instance, sharing none with those of 0: recordings
+        /// to test a model on that it never saw.
+        #[arg(long, default_value_t = 0)]
+        runs_seed: u64,
     },
     /// For each stack of a recorded protocol, print the contact-induced joint-torque change
     /// against the contact-free variability of the torque around the nominal model's prediction.
@@ -140,7 +145,8 @@ pub fn run(cmd: SimCommand) -> anyhow::Result<ExitCode> {
             seed,
             profile,
             jobs,
-        } => record_cmd(robot.into(), &out, seed, profile.into(), jobs),
+            runs_seed,
+        } => record_cmd(robot.into(), &out, seed, profile.into(), jobs, runs_seed),
         SimCommand::Stats { dir } => stats_cmd(&dir),
     }
 }
@@ -158,6 +164,7 @@ fn record_cmd(
     seed: u64,
     profile: Profile,
     jobs: Option<usize>,
+    runs_seed: u64,
 ) -> anyhow::Result<ExitCode> {
     let jobs = jobs.unwrap_or_else(default_jobs);
     if !(1..=64).contains(&jobs) {
@@ -175,11 +182,17 @@ fn record_cmd(
         scene: SimArmConfig::new(robot, 0, 0, Vec::new()).scene,
         jobs,
         producer: format!(
-            "copre sim record {} --robot {} --seed {seed} --profile {}",
+            "copre sim record {} --robot {} --seed {seed} --profile {}{}",
             env!("CARGO_PKG_VERSION"),
             robot.name(),
-            profile.name()
+            profile.name(),
+            if runs_seed == 0 {
+                String::new()
+            } else {
+                format!(" --runs-seed {runs_seed}")
+            }
         ),
+        runs_seed,
     };
     let start = Instant::now();
     let done = std::sync::atomic::AtomicUsize::new(0);
@@ -399,6 +412,7 @@ fn bench(
             scene: config.clone(),
             jobs,
             producer: "copre sim bench".into(),
+            runs_seed: 0,
         };
         let start = Instant::now();
         let m = record(&rc, &dir, &|_| {});
@@ -439,6 +453,7 @@ mod tests {
             seed: 1,
             profile: ProfileArg::Quick,
             jobs: Some(1),
+            runs_seed: 0,
         })));
         assert!(is_usage(run(SimCommand::Record {
             robot: RobotArg::G1,
@@ -446,6 +461,7 @@ mod tests {
             seed: 1,
             profile: ProfileArg::Quick,
             jobs: Some(0),
+            runs_seed: 0,
         })));
         // A folder without a manifest has no statistics.
         assert!(is_usage(run(SimCommand::Stats {

@@ -11,6 +11,7 @@ mod cmd_import;
 mod cmd_log;
 mod cmd_model;
 mod cmd_sim;
+mod demo;
 mod report;
 
 use std::process::ExitCode;
@@ -54,6 +55,10 @@ enum Command {
     Ablate(cmd_ablate::AblateArgs),
     /// Event recall, latency and FA_t of a model on labelled logs.
     Eval(cmd_eval::EvalArgs),
+    /// Contact-guided placement of a carried block near a cup the robot cannot see.
+    Place(demo::PlaceArgs),
+    /// Contact-guided insertion of a held book into a gap between standing books.
+    InsertBook(demo::InsertArgs),
 }
 
 /// An error that is the user's to fix (bad arguments or a bad input file): exit code 2.
@@ -86,6 +91,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Benchmark(a) => cmd_benchmark::run(a),
         Command::Ablate(a) => cmd_ablate::run(a),
         Command::Eval(a) => cmd_eval::run(a),
+        Command::Place(a) => demo::place(a),
+        Command::InsertBook(a) => demo::insert_book(a),
     }
 }
 

@@ -18,6 +18,7 @@ fn config(robot: RobotKind, seed: u64, jobs: usize) -> RecordConfig {
         scene: SceneConfig::default(),
         jobs,
         producer: "copre_sim integration test".into(),
+        runs_seed: 0,
     }
 }
 

@@ -143,7 +143,9 @@ fn bad_link_or_q_exits_2() {
 }
 mod arx_driver_detector;
 mod benchmark_mini;
+mod demo_place;
 mod detect_cli;
 mod import_csv;
 mod log_info;
+mod shipped_models;
 mod sim_to_detector;

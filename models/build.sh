@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# Rebuilds the shipped detector models from scratch with the project's own pipeline: simulate,
+# record, train, calibrate. Every step is seeded. models/arx-copre/ and models/g1-copre/ are the
+# CoPRE models; models/arx-next/ and models/arx-dynamics/ the baselines the demos compare against.
+# On this project's 2-core machine the whole run takes about 30 minutes (the ARX CoPRE training
+# about 14 of them, NEXT about 10).
+#
+#   models/build.sh [WORK_DIR]      (default WORK_DIR: target/model-build)
+#
+# ARX L5 (simulated instance 7, the default of `copre sim record --seed`):
+# - training data: the paper's protocol (train and validation roles) and 120 contact-free
+#   episodes of each demo (`copre place --scene free`, `copre insert-book --scene free`, seeds
+#   41-160: the demos' transfers, approaches, stops, retreats and retries with nothing to touch);
+# - threshold: the zero-alarm rule over the protocol's task-matched calibration runs and 40 more
+#   contact-free episodes of each demo (seeds 1-40), so the demos' motions never raise an alarm.
+#   The protocol's broad-motion calibration run is left out on purpose: its zero-alarm threshold
+#   (about 1.4 N) is coarser than the 2 N that tips the demo's cup. A model meant for broad
+#   motions is calibrated on them: `copre calibrate --model M --data DATA_FOLDER`.
+# G1 right arm (instance 7): the paper's protocol (train and validation roles); threshold over its
+# task-matched cross-fitting runs, which training never sees (the G1 protocol has no calibration
+# role: the paper cross-fits its threshold).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+work=${1:-target/model-build}
+cargo build --release -p copre_tasks
+copre=target/release/copre
+rm -rf "$work"
+mkdir -p "$work"
+
+echo "== ARX L5"
+arx=$work/arx
+$copre sim record --robot arx --seed 7 --profile paper --out "$arx/protocol"
+mkdir -p "$arx/free-train" "$arx/free-cal"
+for s in $(seq 1 160); do
+  if [ "$s" -le 40 ]; then dir=$arx/free-cal; else dir=$arx/free-train; fi
+  $copre place --scene free --detector none --seed "$s" \
+    --mcap "$dir/place_s$(printf %03d "$s").mcap" > /dev/null 2>&1
+  $copre insert-book --scene free --detector none --seed "$s" \
+    --mcap "$dir/insert_s$(printf %03d "$s").mcap" > /dev/null 2>&1
+done
+$copre train --data "$arx/protocol" "$arx/free-train" --out "$arx/model" --seed 7
+$copre calibrate --model "$arx/model" --data "$arx"/protocol/calibration_task_*.mcap "$arx/free-cal"
+# The baselines, calibrated on the same runs. The dynamics baseline fits on the same data; NEXT's
+# LSTM trains at about 150 windows/s on two cores, so it sees the protocol only (11 446 windows)
+# for 5 epochs instead of the 124 000 windows of the demos' data.
+$copre train --method dynamics --data "$arx/protocol" "$arx/free-train" --out "$arx/dynamics"
+$copre calibrate --model "$arx/dynamics" --data "$arx"/protocol/calibration_task_*.mcap "$arx/free-cal"
+$copre train --method next --data "$arx/protocol" --out "$arx/next" --seed 7 --epochs 5
+$copre calibrate --model "$arx/next" --data "$arx"/protocol/calibration_task_*.mcap "$arx/free-cal"
+
+echo "== G1 right arm"
+g1=$work/g1
+$copre sim record --robot g1 --seed 7 --profile paper --out "$g1/protocol"
+$copre train --data "$g1/protocol" --out "$g1/model" --seed 7
+$copre calibrate --model "$g1/model" --data "$g1"/protocol/crossfit_task_*.mcap
+
+for m in arx g1; do
+  rm -rf "models/$m-copre"
+  cp -r "$work/$m/model" "models/$m-copre"
+done
+for b in dynamics next; do
+  rm -rf "models/arx-$b"
+  cp -r "$arx/$b" "models/arx-$b"
+done
+echo "models written: models/arx-copre models/g1-copre models/arx-dynamics models/arx-next"
