@@ -344,12 +344,23 @@ impl Scene {
         }
         check_positive("mass_kg", spec.mass_kg)?;
         check_friction("friction", spec.friction)?;
-        let body = self
-            .bodies
-            .insert(RigidBodyBuilder::dynamic().pose(to_pose(world_from_object)));
+        Ok(self.push_object(
+            spec,
+            RigidBodyBuilder::dynamic().pose(to_pose(world_from_object)),
+            ColliderBuilder::new(shape).mass(spec.mass_kg as f32),
+        ))
+    }
+
+    /// Inserts `body` with `collider` (given `spec`'s friction) as the next object.
+    fn push_object(
+        &mut self,
+        spec: &BoxObject,
+        body: RigidBodyBuilder,
+        collider: ColliderBuilder,
+    ) -> ObjectId {
+        let body = self.bodies.insert(body);
         let collider = self.colliders.insert_with_parent(
-            ColliderBuilder::new(shape)
-                .mass(spec.mass_kg as f32)
+            collider
                 .friction(spec.friction as f32)
                 .friction_combine_rule(spec.friction_rule),
             body,
@@ -360,7 +371,7 @@ impl Scene {
             collider,
             spec: spec.clone(),
         });
-        Ok(ObjectId(self.objects.len() - 1))
+        ObjectId(self.objects.len() - 1)
     }
 
     /// Adds a fixed box (a shelf's back board, a wall) at `world_from_object`: it never moves,
@@ -375,22 +386,11 @@ impl Scene {
         }
         check_friction("friction", spec.friction)?;
         let [hx, hy, hz] = spec.half_extents_m;
-        let body = self
-            .bodies
-            .insert(RigidBodyBuilder::fixed().pose(to_pose(world_from_object)));
-        let collider = self.colliders.insert_with_parent(
-            ColliderBuilder::cuboid(hx as f32, hy as f32, hz as f32)
-                .friction(spec.friction as f32)
-                .friction_combine_rule(spec.friction_rule),
-            body,
-            &mut self.bodies,
-        );
-        self.objects.push(Object {
-            body,
-            collider,
-            spec: spec.clone(),
-        });
-        Ok(ObjectId(self.objects.len() - 1))
+        Ok(self.push_object(
+            spec,
+            RigidBodyBuilder::fixed().pose(to_pose(world_from_object)),
+            ColliderBuilder::cuboid(hx as f32, hy as f32, hz as f32),
+        ))
     }
 
     fn object(&self, id: ObjectId) -> Result<&Object> {

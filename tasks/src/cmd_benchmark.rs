@@ -3,7 +3,8 @@
 //!
 //! Profiles:
 //! - `paper`: the paper's protocol (`copre sim record --profile paper`: 45 contact trials),
-//!   seeds 7, 17, 27, at most 60 epochs with patience 10, plus ten contact trials (each stack
+//!   seeds 7, 17, 27, at most 60 epochs with patience 10 (8 for the recurrent NEXT and GRU),
+//!   plus ten contact trials (each stack
 //!   twice) at 0.05 m/s, a speed not in the training data;
 //! - `quick`: the simulator's quick protocol (five contact trials, one per stack, at 0.04 m/s),
 //!   seeds 7, 17, 27, at most 6 epochs with patience 3, five unseen-speed trials;
@@ -90,14 +91,19 @@ impl BenchProfile {
             Self::Tiny => TrainBudget {
                 max_epochs: 1,
                 patience: 1,
+                recurrent_max_epochs: None,
             },
             Self::Quick => TrainBudget {
                 max_epochs: 6,
                 patience: 3,
+                recurrent_max_epochs: None,
             },
+            // NEXT's LSTM: about 34 s per epoch of the ARX protocol on two cores, so 8 epochs
+            // keep three seeds within the profile's 30 minutes.
             Self::Paper => TrainBudget {
                 max_epochs: 60,
                 patience: 10,
+                recurrent_max_epochs: Some(8),
             },
         }
     }
@@ -507,6 +513,7 @@ pub fn settings(ds: &Dataset, budget: TrainBudget, g1_window: f64) -> Settings {
     };
     Settings {
         max_epochs: budget.max_epochs,
+        recurrent_max_epochs: budget.recurrent_max_epochs,
         patience: budget.patience,
         k: 3,
         skip_secs: 0.5,

@@ -84,7 +84,8 @@ pub struct Episode {
     pub scored: usize,
     /// Largest normalised score seen during watched motion.
     pub max_normalized: f64,
-    /// Largest contact force on the end effector and what it holds (engine truth), N.
+    /// Largest contact force on the end effector and what it holds (engine truth), averaged
+    /// over each sample period, N.
     pub peak_contact_force_n: f64,
     /// Whether the episode's notes are printed to stderr as they happen.
     pub echo: bool,
@@ -269,12 +270,15 @@ impl Episode {
         path_t0_secs: f64,
     ) -> anyhow::Result<Option<DetectorOutput>> {
         let mut first_contact = self.first_true_contact_secs;
-        let mut peak = self.peak_contact_force_n;
+        // The contact force averaged over the tick's plant steps: a 1 ms impact impulse would
+        // otherwise read as tens of newtons.
+        let (mut force_sum, mut steps) = (0.0, 0usize);
         let mut tilts: Vec<f64> = vec![0.0; self.watched.len()];
         let ids: Vec<ObjectId> = self.watched.iter().map(|w| w.id).collect();
         let state = self.arm.read_state_observed(&mut |a: &SimArm| {
             let f = a.contact_wrench().normal_force_n;
-            peak = peak.max(f);
+            force_sum += f;
+            steps += 1;
             if first_contact.is_none() && f > 0.01 {
                 first_contact = Some(a.t_secs());
             }
@@ -285,7 +289,9 @@ impl Episode {
             }
         })?;
         self.first_true_contact_secs = first_contact;
-        self.peak_contact_force_n = peak;
+        if steps > 0 {
+            self.peak_contact_force_n = self.peak_contact_force_n.max(force_sum / steps as f64);
+        }
         for (w, t) in self.watched.iter_mut().zip(tilts) {
             w.max_tilt_rad = w.max_tilt_rad.max(t);
         }

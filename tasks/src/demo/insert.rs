@@ -11,28 +11,26 @@
 //! say so) fails the task. Success: the book inserted to depth and released, every standing
 //! book still upright (tilt under 10°).
 
-use std::time::Instant;
-
 use anyhow::Context as _;
-use copre_belief::{BeliefConfig, BeliefGrid, ContactObservation, GridConfig, RigidGeometry};
+use copre_belief::{BeliefConfig, BeliefGrid, GridConfig, RigidGeometry};
 use copre_planner::candidates::{InsertionConfig, insertion_poses};
 use copre_planner::primitives::PrimitiveConfig;
-use copre_planner::rank::{RankConfig, rank};
-use copre_planner::{
-    Candidate, Event, FailedAttempt, MotionPrimitive, RetryMachine, RetryPolicy, State, TaskKind,
-};
+use copre_planner::rank::RankConfig;
+use copre_planner::{Candidate, Event, RetryMachine, RetryPolicy, State, TaskKind};
 use copre_robot::math::{Isometry3, UnitQuaternion, Vector3};
 use copre_sim::RobotKind;
 use copre_sim::cup::tilt_rad;
 use copre_sim::shelf::ShelfScene;
 use copre_sim::workcell::Workcell;
-use copre_viz::{BeliefCell, ObjectShape};
+use copre_viz::ObjectShape;
 use rand::{Rng as _, SeedableRng as _};
 use rand_chacha::ChaCha8Rng;
 
+use super::attempts::Attempts;
 use super::detector::{DetectorChoice, LoadedModel};
-use super::exec::{ContactStop, Episode, EpisodeStart, Outcome, Watched, corners, trim_end};
+use super::exec::{Episode, EpisodeStart, Outcome, Watched};
 use super::place::Outputs;
+use super::trials::TaskSummary;
 
 /// Speeds of the demo, m/s.
 const TRANSFER_SPEED_M_S: f64 = 0.05;
@@ -94,6 +92,37 @@ pub struct InsertSummary {
     pub outcome: String,
     /// Simulated time, s.
     pub sim_secs: f64,
+}
+
+impl TaskSummary for InsertSummary {
+    fn success(&self) -> bool {
+        self.success
+    }
+
+    fn harmed(&self) -> bool {
+        self.books_max_tilt_deg >= UPRIGHT_RAD.to_degrees()
+    }
+
+    fn attempts(&self) -> usize {
+        self.attempts
+    }
+
+    fn peak_contact_force_n(&self) -> f64 {
+        self.peak_contact_force_n
+    }
+
+    fn line(&self) -> String {
+        format!(
+            "seed {} {}: success {} attempts {} contacts {} gap offset {:+.1} mm peak force {:.2} N",
+            self.seed,
+            self.detector.name(),
+            self.success,
+            self.attempts,
+            self.contacts,
+            1e3 * self.gap_offset_m,
+            self.peak_contact_force_n
+        )
+    }
 }
 
 impl InsertSummary {
@@ -208,7 +237,7 @@ pub fn run_insert(
     ep.held = Some((held_draw.clone(), shelf.tip_from_held));
 
     // The belief over the shelf's front, 5 mm cells, and the candidates.
-    let mut belief = BeliefGrid::new(BeliefConfig {
+    let belief = BeliefGrid::new(BeliefConfig {
         grid: GridConfig {
             min_corner_m: [pre_x - hx - 0.02, believed.y - 0.06, top],
             max_corner_m: [shelf.front_x_m + 0.06, believed.y + 0.06, top + 0.12],
@@ -221,7 +250,7 @@ pub fn run_insert(
     let geometry = RigidGeometry::cuboid(&Vector3::new(bx, by, bz))?;
     let world_from_slot = Isometry3::from_parts(believed.into(), slot_rotation());
     let book_from_slot = slot_rotation().inverse();
-    let mut candidates: Vec<Candidate> = insertion_poses(
+    let candidates: Vec<Candidate> = insertion_poses(
         &world_from_slot,
         &InsertionConfig {
             lateral_offsets_m: vec![0.0, -0.006, 0.006, -0.012, 0.012],
@@ -241,14 +270,6 @@ pub fn run_insert(
             0.03,
         )
     };
-    let mut failures: Vec<FailedAttempt> = Vec::new();
-    // Five offsets 6 mm apart cover a gap up to 15 mm off when the clearance is at least 3.5 mm
-    // a side (a 22 mm gap for the 15 mm book). Failures count only for offsets within 3 mm:
-    // the belief carries the rest.
-    let rank_config = RankConfig {
-        failure_length_m: 0.003,
-        ..RankConfig::default()
-    };
     let mut machine = RetryMachine::new(
         TaskKind::Insert,
         RetryPolicy {
@@ -258,28 +279,38 @@ pub fn run_insert(
 
     ep.note("start: holding the book, detector warming up")?;
     ep.hold(&start_tip, 1.5)?;
-    let mut current = candidates
+    let current = candidates
         .iter()
         .find(|c| c.id == 0)
         .cloned()
         .context("no insertion candidate")?;
-    let mut here = start_tip;
-    let mut traversed: Vec<Isometry3> = Vec::new();
-    let mut last_stop: Option<ContactStop> = None;
-    let mut inserted_offset_m = None;
-    let retreat_config = PrimitiveConfig {
-        retreat_m: 0.05,
-        retreat_speed_m_s: RETREAT_SPEED_M_S,
-        ..PrimitiveConfig::default()
+    let mut att = Attempts {
+        belief,
+        geometry,
+        tip_from_held: shelf.tip_from_held,
+        candidates,
+        current,
+        failures: Vec::new(),
+        // Five offsets 6 mm apart cover a gap up to 15 mm off when the clearance is at least
+        // 3.5 mm a side (a 22 mm gap for the 15 mm book). Failures count only for offsets within
+        // 3 mm: the belief carries the rest.
+        rank_config: RankConfig {
+            failure_length_m: 0.003,
+            ..RankConfig::default()
+        },
+        retreat: PrimitiveConfig {
+            retreat_m: 0.05,
+            retreat_speed_m_s: RETREAT_SPEED_M_S,
+            ..PrimitiveConfig::default()
+        },
+        free_trim_m: 0.01,
+        contact_reach_m: hx,
+        traversed: Vec::new(),
+        last_stop: None,
+        here: start_tip,
     };
-    let ranked = rank(
-        &candidates,
-        &belief,
-        &geometry,
-        approach_of,
-        &failures,
-        &rank_config,
-    )?;
+    let mut inserted_offset_m = None;
+    let ranked = att.rank(&approach_of)?;
     ep.log_candidates(&ranked)?;
     let tip_at = |c: &Candidate, x: f64| {
         let p = book_pose(c, x).translation.vector;
@@ -289,39 +320,37 @@ pub fn run_insert(
         let state = machine.state().clone();
         match state {
             State::Approach => {
-                let off = current.features.offset_in_goal_m.x;
+                let off = att.current.features.offset_in_goal_m.x;
                 ep.note(&format!(
                     "attempt {}: lateral offset {:+.1} mm",
                     machine.attempts(),
                     1e3 * off
                 ))?;
-                let pre = tip_at(&current, pre_x);
-                traversed.clear();
-                let transfer = Episode::through(&here, &[pre], TRANSFER_SPEED_M_S);
+                let pre = tip_at(&att.current, pre_x);
+                att.traversed.clear();
+                let transfer = Episode::through(&att.here, &[pre], TRANSFER_SPEED_M_S);
                 match ep.run(&transfer, true)? {
                     Outcome::Completed => {
-                        traversed.extend([here, pre]);
-                        here = pre;
+                        att.traversed.extend([att.here, pre]);
+                        att.here = pre;
                         machine.on_event(Event::ApproachDone)?;
                     }
                     Outcome::Contact(s) => {
-                        traversed.extend(s.traversed.iter().copied());
-                        here = s.world_from_tip_cmd;
-                        last_stop = Some(s);
+                        att.stopped(s);
                         machine.on_event(Event::Contact)?;
                     }
                 }
             }
             State::Insert => {
-                let goal = tip_at(&current, believed.x);
-                let push = Episode::line(&here, &goal, INSERT_SPEED_M_S);
+                let goal = tip_at(&att.current, believed.x);
+                let push = Episode::line(&att.here, &goal, INSERT_SPEED_M_S);
                 let planned = (!setup.with_books && machine.attempts() <= setup.planned_stops)
                     .then(|| stop_rng.random_range(0.3..0.95) * push.duration_secs());
                 match ep.run_until(&push, true, planned)? {
                     Outcome::Completed => {
-                        traversed.push(goal);
-                        here = goal;
-                        ep.hold(&here, 0.3)?;
+                        att.traversed.push(goal);
+                        att.here = goal;
+                        ep.hold(&goal, 0.3)?;
                         let reached = (ep.arm.world_from_tip() * shelf.tip_from_held)
                             .translation
                             .x
@@ -347,95 +376,23 @@ pub fn run_insert(
                                 color: [200, 140, 60],
                                 max_tilt_rad: 0.0,
                             });
-                            inserted_offset_m = Some(current.features.offset_in_goal_m.x);
+                            inserted_offset_m = Some(att.current.features.offset_in_goal_m.x);
                             ep.note("inserted to depth, released the book")?;
-                            let up = Isometry3::translation(0.0, 0.0, 0.04) * here;
-                            ep.run(&Episode::through(&here, &[up], 0.03), false)?;
-                            here = up;
-                            ep.hold(&here, 0.5)?;
+                            let up = Isometry3::translation(0.0, 0.0, 0.04) * goal;
+                            ep.run(&Episode::through(&goal, &[up], 0.03), false)?;
+                            att.here = up;
+                            ep.hold(&up, 0.5)?;
                             machine.on_event(Event::TaskDone)?;
                         }
                     }
                     Outcome::Contact(s) => {
-                        traversed.extend(s.traversed.iter().copied());
-                        here = s.world_from_tip_cmd;
-                        last_stop = Some(s);
+                        att.stopped(s);
                         machine.on_event(Event::Contact)?;
                     }
                 }
             }
-            State::Stopped => {
-                if let Some(s) = &last_stop {
-                    let p = (s.world_from_tip_measured * shelf.tip_from_held)
-                        .translation
-                        .vector
-                        + s.motion_dir * hx;
-                    ep.note_contact(&s.clone(), &p)?;
-                }
-                ep.hold(&here, 0.3)?;
-                machine.on_event(Event::Halted)?;
-            }
-            State::Retreat => {
-                let back = MotionPrimitive::retreat(&traversed, &retreat_config)?;
-                let corners = corners(&back.waypoints);
-                let path = Episode::through(&here, &corners, RETREAT_SPEED_M_S);
-                ep.run(&path, false)?;
-                here = corners.last().copied().unwrap_or(here);
-                machine.on_event(Event::RetreatDone)?;
-            }
-            State::UpdateBelief => {
-                if let Some(s) = last_stop.take() {
-                    let free = trim_end(&traversed, 0.01);
-                    if free.len() >= 2 {
-                        let poses: Vec<Isometry3> =
-                            free.iter().map(|p| p * shelf.tip_from_held).collect();
-                        belief.observe_free_path(&geometry, &poses)?;
-                    }
-                    let body = s.world_from_tip_measured * shelf.tip_from_held;
-                    let mut obs = ContactObservation::new(&geometry, body, s.motion_dir);
-                    if let Some(f) = s.f_hat_n.filter(|f| f.norm() > 1e-6) {
-                        obs = obs.with_force(f);
-                    }
-                    belief.observe_contact(&obs)?;
-                    failures.push(FailedAttempt {
-                        world_from_target: current.world_from_target,
-                    });
-                }
-                if let Some(v) = ep.viz.as_ref() {
-                    let cells: Vec<BeliefCell> = belief
-                        .cells_above(0.3)
-                        .map(|c| BeliefCell {
-                            center_m: c.center_m,
-                            probability: c.probability,
-                        })
-                        .collect();
-                    v.log_belief(belief.resolution_m(), &cells)?;
-                }
-                machine.on_event(Event::BeliefUpdated)?;
-            }
-            State::SelectNext => {
-                candidates.retain(|c| c.id != current.id);
-                let ranked = rank(
-                    &candidates,
-                    &belief,
-                    &geometry,
-                    approach_of,
-                    &failures,
-                    &rank_config,
-                )?;
-                ep.log_candidates(&ranked)?;
-                match ranked.first() {
-                    Some(best) => {
-                        current = best.candidate.clone();
-                        machine.on_event(Event::CandidateSelected)?;
-                    }
-                    None => {
-                        machine.on_event(Event::NoCandidates)?;
-                    }
-                }
-            }
             State::Done(_) | State::Failed(_) => break,
-            other => anyhow::bail!("the insertion reached the state {other:?}"),
+            other => att.step(&other, &mut ep, &mut machine, &approach_of)?,
         }
     }
     let mut books_tilt: f64 = 0.0;
@@ -470,65 +427,4 @@ pub fn run_insert(
     ))?;
     ep.finish()?;
     Ok(summary)
-}
-
-/// One row of the `--trials` table of `copre insert-book`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct InsertRow {
-    /// The detector.
-    pub detector: DetectorChoice,
-    /// Scenes run.
-    pub trials: usize,
-    /// Scenes that succeeded.
-    pub successes: usize,
-    /// Scenes where a standing book tilted past 10°.
-    pub disturbed: usize,
-    /// Mean attempts per scene.
-    pub mean_attempts: f64,
-    /// Mean peak contact force, N.
-    pub mean_peak_force_n: f64,
-    /// Wall time of all scenes, s.
-    pub wall_secs: f64,
-}
-
-/// Runs `trials` randomised shelves (seeds `base.seed`, `base.seed + 1`, …) with `model`.
-///
-/// # Errors
-/// As [`run_insert`].
-pub fn run_insert_trials(
-    model: &LoadedModel,
-    base: &InsertSetup,
-    trials: usize,
-    mut each: impl FnMut(&InsertSummary),
-) -> anyhow::Result<InsertRow> {
-    let start = Instant::now();
-    let mut row = InsertRow {
-        detector: model.choice(),
-        trials,
-        successes: 0,
-        disturbed: 0,
-        mean_attempts: 0.0,
-        mean_peak_force_n: 0.0,
-        wall_secs: 0.0,
-    };
-    for k in 0..trials {
-        let s = base.seed + k as u64;
-        let setup = InsertSetup {
-            shelf: ShelfScene::randomized(s),
-            seed: s,
-            ..base.clone()
-        };
-        let summary = run_insert(&setup, model, &Outputs::default())?;
-        each(&summary);
-        row.successes += usize::from(summary.success);
-        row.disturbed += usize::from(summary.books_max_tilt_deg >= UPRIGHT_RAD.to_degrees());
-        row.mean_attempts += summary.attempts as f64;
-        row.mean_peak_force_n += summary.peak_contact_force_n;
-    }
-    if trials > 0 {
-        row.mean_attempts /= trials as f64;
-        row.mean_peak_force_n /= trials as f64;
-    }
-    row.wall_secs = start.elapsed().as_secs_f64();
-    Ok(row)
 }

@@ -1,10 +1,12 @@
 //! The contact-guided manipulation demos against the simulator: `copre place --scene cup`,
 //! `copre insert-book`, and their `--trials` tables.
 
+pub mod attempts;
 pub mod detector;
 pub mod exec;
 pub mod insert;
 pub mod place;
+pub mod trials;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -13,14 +15,15 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 
 use self::detector::{DetectorChoice, LoadedModel, model_dir};
-use self::insert::{InsertSetup, run_insert, run_insert_trials};
-use self::place::{DEFAULT_INSTANCE_SEED, Outputs, PlaceSetup, run_place, run_trials};
+use self::insert::{InsertSetup, run_insert};
+use self::place::{DEFAULT_INSTANCE_SEED, Outputs, PlaceSetup, run_place};
+use self::trials::{print_table, run_trials};
 use crate::usage;
 
 /// The scenes `copre place` knows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum PlaceScene {
-    /// A light cup near the placement spot.
+    /// A 450 g mug standing where it partly blocks the placement spot.
     Cup,
     /// The same table without the cup: contact-free episodes whose first attempts (none, one
     /// or two, by the seed) stop on their approach as if a contact had been confirmed, so that
@@ -29,12 +32,9 @@ pub enum PlaceScene {
     Free,
 }
 
-/// Arguments of `copre place`.
+/// The arguments both demos take.
 #[derive(Debug, Args)]
-pub struct PlaceArgs {
-    /// The scene.
-    #[arg(long, value_enum, default_value = "cup")]
-    pub scene: PlaceScene,
+pub struct DemoArgs {
     /// The contact detector(s): with `--trials`, a comma-separated list gives one table row
     /// each.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "copre")]
@@ -62,13 +62,39 @@ pub struct PlaceArgs {
     /// Attempts allowed per scene.
     #[arg(long, default_value_t = 5)]
     pub max_attempts: usize,
-    /// Use the default scene (cup 4 cm past the spot) instead of the seeded random one.
+}
+
+/// Arguments of `copre place`.
+#[derive(Debug, Args)]
+pub struct PlaceArgs {
+    /// The scene.
+    #[arg(long, value_enum, default_value = "cup")]
+    pub scene: PlaceScene,
+    /// What both demos take.
+    #[command(flatten)]
+    pub demo: DemoArgs,
+    /// Use the default scene (the cup 2 cm past the spot) instead of the seeded random one.
     #[arg(long)]
     pub nominal_scene: bool,
     /// Stand the cup's centre at this offset from the placement spot, `ALONG,ACROSS` in metres
     /// (along the approach, +x; across it, +y), instead of the seeded random position.
     #[arg(long, value_name = "ALONG,ACROSS", value_parser = parse_offset, allow_hyphen_values = true)]
     pub cup_at: Option<[f64; 2]>,
+}
+
+/// Prints an episode's summary, its wall time and its recording; exit code 0 on success, 1
+/// on failure.
+fn report(text: &str, success: bool, start: Instant, rrd: Option<&std::path::Path>) -> ExitCode {
+    print!("{text}");
+    println!("wall time: {:.2} s", start.elapsed().as_secs_f64());
+    if let Some(p) = rrd {
+        println!("rerun recording: {}", p.display());
+    }
+    if success {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
 }
 
 /// Parses `ALONG,ACROSS` (metres, each finite and within ±0.3 m).
@@ -99,58 +125,31 @@ pub fn place(args: PlaceArgs) -> anyhow::Result<ExitCode> {
             "--cup-at and --nominal-scene place the cup; --scene free has none"
         )));
     }
-    if args.max_attempts == 0 {
+    if args.demo.max_attempts == 0 {
         return Err(usage(anyhow::anyhow!("--max-attempts must be at least 1")));
     }
-    let models = load_models(&args.detector, args.model.as_deref())?;
-    if let Some(trials) = args.trials {
+    let models = load_models(&args.demo.detector, args.demo.model.as_deref())?;
+    if let Some(trials) = args.demo.trials {
         if trials == 0 {
             return Err(usage(anyhow::anyhow!("--trials must be at least 1")));
         }
-        if args.rrd.is_some() || args.mcap.is_some() {
+        if args.demo.rrd.is_some() || args.demo.mcap.is_some() {
             return Err(usage(anyhow::anyhow!(
                 "--rrd and --mcap record one episode; drop them with --trials"
             )));
         }
-        println!("| detector | trials | success | cup tipped | attempts | sim s/scene | wall s |");
-        println!("|---|---|---|---|---|---|---|");
-        let mut all_ok = true;
-        for model in &models {
-            let base = PlaceSetup {
-                cup: copre_sim::cup::CupScene::new(),
-                with_cup,
-                planned_stops: 0,
-                seed: args.seed,
-                instance_seed: args.instance_seed,
-                max_attempts: args.max_attempts,
-            };
-            let row = run_trials(model, &base, trials, |s| {
-                eprintln!(
-                    "seed {} {}: success {} attempts {} contacts {} cup tilt {:.1} deg",
-                    s.seed,
-                    s.detector.name(),
-                    s.success,
-                    s.attempts,
-                    s.contacts,
-                    s.cup_max_tilt_deg
-                );
-            })?;
-            all_ok &= row.successes == row.trials;
-            println!(
-                "| {} | {} | {:.0} % | {:.0} % | {:.2} | {:.1} | {:.1} |",
-                row.detector.name(),
-                row.trials,
-                100.0 * row.successes as f64 / row.trials as f64,
-                100.0 * row.tipped as f64 / row.trials as f64,
-                row.mean_attempts,
-                row.mean_sim_secs,
-                row.wall_secs
-            );
-        }
-        return Ok(if all_ok {
-            ExitCode::SUCCESS
-        } else {
-            ExitCode::from(1)
+        return print_table(&models, "cup tipped", |model| {
+            run_trials(model.choice(), args.demo.seed, trials, |seed| {
+                let setup = PlaceSetup {
+                    cup: copre_sim::cup::CupScene::randomized(seed),
+                    with_cup,
+                    planned_stops: 0,
+                    seed,
+                    instance_seed: args.demo.instance_seed,
+                    max_attempts: args.demo.max_attempts,
+                };
+                run_place(&setup, model, &Outputs::default())
+            })
         });
     }
     let [model] = models.as_slice() else {
@@ -170,37 +169,33 @@ pub fn place(args: PlaceArgs) -> anyhow::Result<ExitCode> {
             c
         }
         (None, true) => copre_sim::cup::CupScene::new(),
-        (None, false) => copre_sim::cup::CupScene::randomized(args.seed),
+        (None, false) => copre_sim::cup::CupScene::randomized(args.demo.seed),
     };
     let start = Instant::now();
     let setup = PlaceSetup {
         cup,
         with_cup,
         // None, one or two planned stops without the cup, by the seed.
-        planned_stops: (args.seed % 3) as usize,
-        seed: args.seed,
-        instance_seed: args.instance_seed,
-        max_attempts: args.max_attempts,
+        planned_stops: (args.demo.seed % 3) as usize,
+        seed: args.demo.seed,
+        instance_seed: args.demo.instance_seed,
+        max_attempts: args.demo.max_attempts,
     };
     let summary = run_place(
         &setup,
         model,
         &Outputs {
-            rrd: args.rrd.clone(),
-            mcap: args.mcap.clone(),
+            rrd: args.demo.rrd.clone(),
+            mcap: args.demo.mcap.clone(),
             echo: true,
         },
     )?;
-    print!("{}", summary.text());
-    println!("wall time: {:.2} s", start.elapsed().as_secs_f64());
-    if let Some(p) = &args.rrd {
-        println!("rerun recording: {}", p.display());
-    }
-    Ok(if summary.success {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(report(
+        &summary.text(),
+        summary.success,
+        start,
+        args.demo.rrd.as_deref(),
+    ))
 }
 
 /// The scenes `copre insert-book` knows.
@@ -219,32 +214,9 @@ pub struct InsertArgs {
     /// The scene.
     #[arg(long, value_enum, default_value = "books")]
     pub scene: InsertScene,
-    /// The contact detector(s): with `--trials`, a comma-separated list gives one table row
-    /// each.
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "copre")]
-    pub detector: Vec<DetectorChoice>,
-    /// The detector's calibrated model folder (default: the shipped models/arx-DETECTOR/);
-    /// with several detectors, leave it out.
-    #[arg(long)]
-    pub model: Option<PathBuf>,
-    /// The scene's seed (with `--trials`, the first of consecutive seeds).
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Write a Rerun recording of the episode.
-    #[arg(long)]
-    pub rrd: Option<PathBuf>,
-    /// Write an MCAP recording of the arm's signals and the demo's events.
-    #[arg(long)]
-    pub mcap: Option<PathBuf>,
-    /// Run this many randomised shelves per detector and print a table.
-    #[arg(long)]
-    pub trials: Option<usize>,
-    /// Attempts allowed per scene.
-    #[arg(long, default_value_t = 5)]
-    pub max_attempts: usize,
-    /// The simulated robot instance (see `copre place --help`).
-    #[arg(long, default_value_t = DEFAULT_INSTANCE_SEED)]
-    pub instance_seed: u64,
+    /// What both demos take.
+    #[command(flatten)]
+    pub demo: DemoArgs,
     /// Put the gap this far from where the robot believes it, in millimetres (default: the
     /// seeded random offset, U(−12, 12) mm).
     #[arg(long, allow_hyphen_values = true)]
@@ -282,7 +254,7 @@ fn load_models(
 /// Usage errors (exit 2) for bad arguments or model folders; simulator failures (exit 1).
 pub fn insert_book(args: InsertArgs) -> anyhow::Result<ExitCode> {
     use copre_sim::shelf::ShelfScene;
-    if args.max_attempts == 0 {
+    if args.demo.max_attempts == 0 {
         return Err(usage(anyhow::anyhow!("--max-attempts must be at least 1")));
     }
     let with_books = args.scene == InsertScene::Books;
@@ -293,59 +265,28 @@ pub fn insert_book(args: InsertArgs) -> anyhow::Result<ExitCode> {
             "--gap-offset-mm {mm}: expected a finite offset within ±30 mm"
         )));
     }
-    let models = load_models(&args.detector, args.model.as_deref())?;
-    if let Some(trials) = args.trials {
+    let models = load_models(&args.demo.detector, args.demo.model.as_deref())?;
+    if let Some(trials) = args.demo.trials {
         if trials == 0 {
             return Err(usage(anyhow::anyhow!("--trials must be at least 1")));
         }
-        if args.rrd.is_some() || args.mcap.is_some() || args.gap_offset_mm.is_some() {
+        if args.demo.rrd.is_some() || args.demo.mcap.is_some() || args.gap_offset_mm.is_some() {
             return Err(usage(anyhow::anyhow!(
                 "--rrd, --mcap and --gap-offset-mm are for one episode; drop them with --trials"
             )));
         }
-        println!(
-            "| detector | trials | success | books tilted | attempts | peak force N | wall s |"
-        );
-        println!("|---|---|---|---|---|---|---|");
-        let mut all_ok = true;
-        for model in &models {
-            let base = InsertSetup {
-                shelf: ShelfScene::new(),
-                with_books,
-                planned_stops: 0,
-                seed: args.seed,
-                instance_seed: args.instance_seed,
-                max_attempts: args.max_attempts,
-            };
-            let row = run_insert_trials(model, &base, trials, |s| {
-                eprintln!(
-                    "seed {} {}: success {} attempts {} contacts {} gap offset {:+.1} mm peak \
-                     force {:.2} N",
-                    s.seed,
-                    s.detector.name(),
-                    s.success,
-                    s.attempts,
-                    s.contacts,
-                    1e3 * s.gap_offset_m,
-                    s.peak_contact_force_n
-                );
-            })?;
-            all_ok &= row.successes == row.trials;
-            println!(
-                "| {} | {} | {:.0} % | {:.0} % | {:.2} | {:.2} | {:.1} |",
-                row.detector.name(),
-                row.trials,
-                100.0 * row.successes as f64 / row.trials as f64,
-                100.0 * row.disturbed as f64 / row.trials as f64,
-                row.mean_attempts,
-                row.mean_peak_force_n,
-                row.wall_secs
-            );
-        }
-        return Ok(if all_ok {
-            ExitCode::SUCCESS
-        } else {
-            ExitCode::from(1)
+        return print_table(&models, "books tilted", |model| {
+            run_trials(model.choice(), args.demo.seed, trials, |seed| {
+                let setup = InsertSetup {
+                    shelf: ShelfScene::randomized(seed),
+                    with_books,
+                    planned_stops: 0,
+                    seed,
+                    instance_seed: args.demo.instance_seed,
+                    max_attempts: args.demo.max_attempts,
+                };
+                run_insert(&setup, model, &Outputs::default())
+            })
         });
     }
     let [model] = models.as_slice() else {
@@ -353,7 +294,7 @@ pub fn insert_book(args: InsertArgs) -> anyhow::Result<ExitCode> {
             "one episode runs one detector; give several only with --trials"
         )));
     };
-    let mut shelf = ShelfScene::randomized(args.seed);
+    let mut shelf = ShelfScene::randomized(args.demo.seed);
     if let Some(mm) = args.gap_offset_mm {
         let base = ShelfScene::new();
         shelf = ShelfScene::with_layout(
@@ -367,31 +308,27 @@ pub fn insert_book(args: InsertArgs) -> anyhow::Result<ExitCode> {
     let setup = InsertSetup {
         shelf,
         with_books,
-        planned_stops: (args.seed % 3) as usize,
-        seed: args.seed,
-        instance_seed: args.instance_seed,
-        max_attempts: args.max_attempts,
+        planned_stops: (args.demo.seed % 3) as usize,
+        seed: args.demo.seed,
+        instance_seed: args.demo.instance_seed,
+        max_attempts: args.demo.max_attempts,
     };
     let start = Instant::now();
     let summary = run_insert(
         &setup,
         model,
         &Outputs {
-            rrd: args.rrd.clone(),
-            mcap: args.mcap.clone(),
+            rrd: args.demo.rrd.clone(),
+            mcap: args.demo.mcap.clone(),
             echo: true,
         },
     )?;
-    print!("{}", summary.text());
-    println!("wall time: {:.2} s", start.elapsed().as_secs_f64());
-    if let Some(p) = &args.rrd {
-        println!("rerun recording: {}", p.display());
-    }
-    Ok(if summary.success {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(report(
+        &summary.text(),
+        summary.success,
+        start,
+        args.demo.rrd.as_deref(),
+    ))
 }
 
 /// The thicknesses of the books on one side of `shelf`'s gap, outward from it.

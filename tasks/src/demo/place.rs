@@ -11,26 +11,25 @@
 //! cup never tilted past 10°.
 
 use std::path::PathBuf;
-use std::time::Instant;
 
 use anyhow::Context as _;
-use copre_belief::{BeliefConfig, BeliefGrid, ContactObservation, GridConfig, RigidGeometry};
+use copre_belief::{BeliefConfig, BeliefGrid, GridConfig, RigidGeometry};
 use copre_planner::candidates::{PlacementConfig, SpotPattern, placement_spots};
 use copre_planner::primitives::PrimitiveConfig;
-use copre_planner::rank::{RankConfig, rank};
-use copre_planner::{
-    Candidate, Event, FailedAttempt, MotionPrimitive, RetryMachine, RetryPolicy, State, TaskKind,
-};
+use copre_planner::rank::RankConfig;
+use copre_planner::{Candidate, Event, RetryMachine, RetryPolicy, State, TaskKind};
 use copre_robot::math::{Isometry3, UnitQuaternion, Vector3};
 use copre_sim::RobotKind;
 use copre_sim::cup::{CupScene, tilt_rad};
 use copre_sim::workcell::Workcell;
-use copre_viz::{BeliefCell, ObjectShape};
+use copre_viz::ObjectShape;
 use rand::{Rng as _, SeedableRng as _};
 use rand_chacha::ChaCha8Rng;
 
+use super::attempts::Attempts;
 use super::detector::{DetectorChoice, LoadedModel};
-use super::exec::{ContactStop, Episode, EpisodeStart, Outcome, Watched, corners, trim_end};
+use super::exec::{Episode, EpisodeStart, Outcome, Watched};
+use super::trials::TaskSummary;
 
 /// Speeds of the demo, m/s.
 const TRANSFER_SPEED_M_S: f64 = 0.06;
@@ -67,10 +66,43 @@ pub struct PlaceSummary {
     pub first_true_contact_secs: Option<f64>,
     /// When the detector first confirmed a contact, s.
     pub first_detection_secs: Option<f64>,
+    /// The largest contact force on the arm and the block (engine truth), N.
+    pub peak_contact_force_n: f64,
     /// How the retry machine ended.
     pub outcome: String,
     /// Simulated time, s.
     pub sim_secs: f64,
+}
+
+impl TaskSummary for PlaceSummary {
+    fn success(&self) -> bool {
+        self.success
+    }
+
+    fn harmed(&self) -> bool {
+        self.cup_tipped()
+    }
+
+    fn attempts(&self) -> usize {
+        self.attempts
+    }
+
+    fn peak_contact_force_n(&self) -> f64 {
+        self.peak_contact_force_n
+    }
+
+    fn line(&self) -> String {
+        format!(
+            "seed {} {}: success {} attempts {} contacts {} cup tilt {:.1} deg peak force {:.2} N",
+            self.seed,
+            self.detector.name(),
+            self.success,
+            self.attempts,
+            self.contacts,
+            self.cup_max_tilt_deg,
+            self.peak_contact_force_n
+        )
+    }
 }
 
 impl PlaceSummary {
@@ -88,8 +120,8 @@ impl PlaceSummary {
         };
         format!(
             "detector: {}\nseed: {}\nattempts: {}\ncontacts: {}\nplaced: {}\nsuccess: {}\n\
-             cup tilt: {:.2} deg{}\nblock offset from goal: {}\nfirst true contact: {}\n\
-             first detection: {}\noutcome: {}\nsimulated time: {:.3} s\n",
+             cup tilt: {:.2} deg{}\nblock offset from goal: {}\npeak contact force: {:.2} N\n\
+             first true contact: {}\nfirst detection: {}\noutcome: {}\nsimulated time: {:.3} s\n",
             self.detector.name(),
             self.seed,
             self.attempts,
@@ -99,6 +131,7 @@ impl PlaceSummary {
             self.cup_max_tilt_deg,
             if self.cup_tipped() { " (tipped)" } else { "" },
             opt(self.block_offset_m, "m"),
+            self.peak_contact_force_n,
             opt(self.first_true_contact_secs, "s"),
             opt(self.first_detection_secs, "s"),
             self.outcome,
@@ -120,17 +153,6 @@ pub struct Outputs {
 
 fn block_pose(cup: &CupScene, rot: &UnitQuaternion, center: Vector3) -> Isometry3 {
     cup.tip_for_block(rot, &center) * cup.tip_from_block
-}
-
-/// The cells worth drawing: above the prior.
-fn belief_cells(belief: &BeliefGrid) -> Vec<BeliefCell> {
-    belief
-        .cells_above(0.3)
-        .map(|c| BeliefCell {
-            center_m: c.center_m,
-            probability: c.probability,
-        })
-        .collect()
 }
 
 /// What one episode runs.
@@ -227,7 +249,7 @@ pub fn run_place(
     }
 
     // The belief over the table in front of the arm, and the candidates.
-    let mut belief = BeliefGrid::new(BeliefConfig {
+    let belief = BeliefGrid::new(BeliefConfig {
         grid: GridConfig {
             min_corner_m: [gx - 0.25, gy - 0.15, top],
             max_corner_m: [gx + 0.15, gy + 0.15, top + 0.14],
@@ -236,7 +258,7 @@ pub fn run_place(
         ..BeliefConfig::default()
     })?;
     let geometry = RigidGeometry::cuboid(&Vector3::new(bx, by, bz))?;
-    let mut candidates: Vec<Candidate> = placement_spots(
+    let candidates: Vec<Candidate> = placement_spots(
         &goal,
         &PlacementConfig {
             include_goal: true,
@@ -278,88 +300,84 @@ pub fn run_place(
             0.03,
         )
     };
-    let mut failures: Vec<FailedAttempt> = Vec::new();
-    let rank_config = RankConfig::default();
     let mut machine = RetryMachine::new(TaskKind::Place, RetryPolicy { max_attempts })?;
 
     // Warm the detector up holding still (L + H samples), then go.
     ep.note("start: holding the block, detector warming up")?;
     ep.hold(&start_tip, 1.5)?;
-    let mut current = candidates
+    let current = candidates
         .iter()
         .find(|c| c.id == 0)
         .cloned()
         .context("the goal spot is not reachable")?;
-    let mut here = start_tip;
-    let mut placed_block: Option<copre_sim::ObjectId> = None;
-    let mut traversed: Vec<Isometry3> = Vec::new();
-    let mut last_stop: Option<ContactStop> = None;
-    let retreat_config = PrimitiveConfig {
-        retreat_m: 0.06,
-        retreat_speed_m_s: RETREAT_SPEED_M_S,
-        ..PrimitiveConfig::default()
+    let mut att = Attempts {
+        belief,
+        geometry,
+        tip_from_held: cup.tip_from_block,
+        candidates,
+        current,
+        failures: Vec::new(),
+        rank_config: RankConfig::default(),
+        retreat: PrimitiveConfig {
+            retreat_m: 0.06,
+            retreat_speed_m_s: RETREAT_SPEED_M_S,
+            ..PrimitiveConfig::default()
+        },
+        free_trim_m: 0.03,
+        contact_reach_m: bx,
+        traversed: Vec::new(),
+        last_stop: None,
+        here: start_tip,
     };
-    let ranked = rank(
-        &candidates,
-        &belief,
-        &geometry,
-        approach_of,
-        &failures,
-        &rank_config,
-    )?;
+    let mut placed_block: Option<copre_sim::ObjectId> = None;
+    let ranked = att.rank(&approach_of)?;
     ep.log_candidates(&ranked)?;
     loop {
         let state = machine.state().clone();
         match state {
             State::Approach => {
-                let t = current.world_from_target.translation.vector;
+                let t = att.current.world_from_target.translation.vector;
                 ep.note(&format!(
                     "attempt {}: spot #{} at ({:.3}, {:.3}) m",
                     machine.attempts(),
-                    current.id,
+                    att.current.id,
                     t.x,
                     t.y
                 ))?;
                 let a =
                     cup.tip_for_block(&rot, &Vector3::new(t.x - APPROACH_RUN_M, t.y, z_transport));
                 let b = cup.tip_for_block(&rot, &Vector3::new(t.x, t.y, z_transport));
-                let transfer = Episode::through(&here, &[a], TRANSFER_SPEED_M_S);
+                let transfer = Episode::through(&att.here, &[a], TRANSFER_SPEED_M_S);
                 let approach = Episode::line(&a, &b, APPROACH_SPEED_M_S);
                 // Without the cup, the first attempts stop at a seeded point of their approach.
                 let planned = (!setup.with_cup && machine.attempts() <= setup.planned_stops)
                     .then(|| stop_rng.random_range(0.3..0.95) * approach.duration_secs());
-                traversed.clear();
+                att.traversed.clear();
                 let mut outcome = ep.run(&transfer, true)?;
-                if let Outcome::Contact(s) = &outcome {
-                    traversed.extend(s.traversed.iter().copied());
-                } else {
-                    traversed.extend([here, a]);
+                if matches!(outcome, Outcome::Completed) {
+                    att.traversed.extend([att.here, a]);
                     outcome = ep.run_until(&approach, true, planned)?;
-                    if let Outcome::Contact(s) = &outcome {
-                        traversed.extend(s.traversed.iter().copied());
-                    } else {
-                        traversed.push(b);
+                    if matches!(outcome, Outcome::Completed) {
+                        att.traversed.push(b);
                     }
                 }
                 match outcome {
                     Outcome::Completed => {
-                        here = b;
+                        att.here = b;
                         machine.on_event(Event::ApproachDone)?;
                     }
                     Outcome::Contact(s) => {
-                        here = s.world_from_tip_cmd;
-                        last_stop = Some(s);
+                        att.stopped(s);
                         machine.on_event(Event::Contact)?;
                     }
                 }
             }
             State::Place => {
-                let t = current.world_from_target.translation.vector;
+                let t = att.current.world_from_target.translation.vector;
                 let down = cup.tip_for_block(&rot, &t);
-                match ep.run(&Episode::line(&here, &down, PLACE_SPEED_M_S), true)? {
+                match ep.run(&Episode::line(&att.here, &down, PLACE_SPEED_M_S), true)? {
                     Outcome::Completed => {
-                        traversed.push(down);
-                        here = down;
+                        att.traversed.push(down);
                         // Release: the block becomes a dynamic box where it is held.
                         let world_from_block = ep.arm.world_from_tip() * cup.tip_from_block;
                         ep.arm.set_held_object(None)?;
@@ -376,87 +394,21 @@ pub fn run_place(
                         ep.note("released the block")?;
                         let up = Isometry3::translation(0.0, 0.0, 0.05) * down;
                         ep.run(
-                            &Episode::through(&here, &[up], PLACE_SPEED_M_S * 2.0),
+                            &Episode::through(&down, &[up], PLACE_SPEED_M_S * 2.0),
                             false,
                         )?;
-                        here = up;
-                        ep.hold(&here, 0.5)?;
+                        att.here = up;
+                        ep.hold(&up, 0.5)?;
                         machine.on_event(Event::TaskDone)?;
                     }
                     Outcome::Contact(s) => {
-                        traversed.extend(s.traversed.iter().copied());
-                        here = s.world_from_tip_cmd;
-                        last_stop = Some(s);
+                        att.stopped(s);
                         machine.on_event(Event::Contact)?;
                     }
                 }
             }
-            State::Stopped => {
-                if let Some(s) = &last_stop {
-                    let p = (s.world_from_tip_measured * cup.tip_from_block)
-                        .translation
-                        .vector
-                        + s.motion_dir * bx;
-                    ep.note_contact(&s.clone(), &p)?;
-                }
-                ep.hold(&here, 0.3)?;
-                machine.on_event(Event::Halted)?;
-            }
-            State::Retreat => {
-                let back = MotionPrimitive::retreat(&traversed, &retreat_config)?;
-                let corners = corners(&back.waypoints);
-                let path = Episode::through(&here, &corners, RETREAT_SPEED_M_S);
-                ep.run(&path, false)?;
-                here = corners.last().copied().unwrap_or(here);
-                machine.on_event(Event::RetreatDone)?;
-            }
-            State::UpdateBelief => {
-                if let Some(s) = last_stop.take() {
-                    // Free evidence: the path up to 3 cm before the confirmed contact.
-                    let free = trim_end(&traversed, 0.03);
-                    if free.len() >= 2 {
-                        let poses: Vec<Isometry3> =
-                            free.iter().map(|p| p * cup.tip_from_block).collect();
-                        belief.observe_free_path(&geometry, &poses)?;
-                    }
-                    let body = s.world_from_tip_measured * cup.tip_from_block;
-                    let mut obs = ContactObservation::new(&geometry, body, s.motion_dir);
-                    if let Some(f) = s.f_hat_n.filter(|f| f.norm() > 1e-6) {
-                        obs = obs.with_force(f);
-                    }
-                    belief.observe_contact(&obs)?;
-                    failures.push(FailedAttempt {
-                        world_from_target: current.world_from_target,
-                    });
-                }
-                if let Some(v) = ep.viz.as_ref() {
-                    v.log_belief(belief.resolution_m(), &belief_cells(&belief))?;
-                }
-                machine.on_event(Event::BeliefUpdated)?;
-            }
-            State::SelectNext => {
-                candidates.retain(|c| c.id != current.id);
-                let ranked = rank(
-                    &candidates,
-                    &belief,
-                    &geometry,
-                    approach_of,
-                    &failures,
-                    &rank_config,
-                )?;
-                ep.log_candidates(&ranked)?;
-                match ranked.first() {
-                    Some(best) => {
-                        current = best.candidate.clone();
-                        machine.on_event(Event::CandidateSelected)?;
-                    }
-                    None => {
-                        machine.on_event(Event::NoCandidates)?;
-                    }
-                }
-            }
             State::Done(_) | State::Failed(_) => break,
-            other => anyhow::bail!("the placement reached the state {other:?}"),
+            other => att.step(&other, &mut ep, &mut machine, &approach_of)?,
         }
     }
     let outcome = format!("{:?}", machine.state());
@@ -492,6 +444,7 @@ pub fn run_place(
         block_offset_m,
         first_true_contact_secs: ep.first_true_contact_secs,
         first_detection_secs: ep.first_detection_secs,
+        peak_contact_force_n: ep.peak_contact_force_n,
         outcome,
         sim_secs: ep.t_secs(),
     };
@@ -503,66 +456,4 @@ pub fn run_place(
     ))?;
     ep.finish()?;
     Ok(summary)
-}
-
-/// One row of the `--trials` table.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TrialRow {
-    /// The detector.
-    pub detector: DetectorChoice,
-    /// Scenes run.
-    pub trials: usize,
-    /// Scenes that succeeded.
-    pub successes: usize,
-    /// Scenes where the cup tipped.
-    pub tipped: usize,
-    /// Mean attempts per scene.
-    pub mean_attempts: f64,
-    /// Mean simulated time per scene, s.
-    pub mean_sim_secs: f64,
-    /// Wall time of all scenes, s.
-    pub wall_secs: f64,
-}
-
-/// Runs `trials` randomised scenes (seeds `base.seed`, `base.seed + 1`, …; the cup placed by
-/// [`CupScene::randomized`] when `base.with_cup`) with `model`.
-///
-/// # Errors
-/// As [`run_place`].
-pub fn run_trials(
-    model: &LoadedModel,
-    base: &PlaceSetup,
-    trials: usize,
-    mut each: impl FnMut(&PlaceSummary),
-) -> anyhow::Result<TrialRow> {
-    let start = Instant::now();
-    let mut row = TrialRow {
-        detector: model.choice(),
-        trials,
-        successes: 0,
-        tipped: 0,
-        mean_attempts: 0.0,
-        mean_sim_secs: 0.0,
-        wall_secs: 0.0,
-    };
-    for k in 0..trials {
-        let s = base.seed + k as u64;
-        let setup = PlaceSetup {
-            cup: CupScene::randomized(s),
-            seed: s,
-            ..base.clone()
-        };
-        let summary = run_place(&setup, model, &Outputs::default())?;
-        each(&summary);
-        row.successes += usize::from(summary.success);
-        row.tipped += usize::from(summary.cup_tipped());
-        row.mean_attempts += summary.attempts as f64;
-        row.mean_sim_secs += summary.sim_secs;
-    }
-    if trials > 0 {
-        row.mean_attempts /= trials as f64;
-        row.mean_sim_secs /= trials as f64;
-    }
-    row.wall_secs = start.elapsed().as_secs_f64();
-    Ok(row)
 }

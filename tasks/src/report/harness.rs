@@ -383,6 +383,19 @@ pub struct TrainBudget {
     pub max_epochs: usize,
     /// Patience.
     pub patience: usize,
+    /// Most epochs of the recurrent methods (NEXT's LSTM, the GRU family), when lower: their
+    /// sequential recurrence trains about 5× slower per window than the transformer.
+    pub recurrent_max_epochs: Option<usize>,
+}
+
+impl TrainBudget {
+    /// The epoch cap of `method`.
+    pub fn max_epochs_of(&self, method: Method) -> usize {
+        match (method, self.recurrent_max_epochs) {
+            (Method::Next | Method::Gru, Some(cap)) => self.max_epochs.min(cap),
+            _ => self.max_epochs,
+        }
+    }
 }
 
 /// A trained model of one seed.
@@ -405,13 +418,14 @@ pub fn train(
     step: &str,
 ) -> anyhow::Result<Trained> {
     let mut cfg = MethodConfig::with_seed(seed);
-    cfg.train.max_epochs = budget.max_epochs;
+    let max_epochs = budget.max_epochs_of(spec.method);
+    cfg.train.max_epochs = max_epochs;
     cfg.train.patience = budget.patience;
     cfg.train.horizon = spec.horizon;
     cfg.train.state_exclusion = spec.state_exclusion;
     cfg.train.decoding = spec.decoding;
     let start = Instant::now();
-    let bar = indicatif::ProgressBar::new(budget.max_epochs as u64);
+    let bar = indicatif::ProgressBar::new(max_epochs as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{prefix} {bar:25} epoch {pos}/{len} {msg}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),

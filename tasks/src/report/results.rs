@@ -53,6 +53,9 @@ pub struct Results {
 pub struct Settings {
     /// Most training epochs.
     pub max_epochs: usize,
+    /// Most epochs of the recurrent methods (NEXT, GRU), when capped lower.
+    #[serde(default)]
+    pub recurrent_max_epochs: Option<usize>,
     /// Early-stopping patience.
     pub patience: usize,
     /// K.
