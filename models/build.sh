@@ -3,7 +3,7 @@
 # record, train, calibrate. Every step is seeded. models/arx-copre/ and models/g1-copre/ are the
 # CoPRE models; models/arx-next/ and models/arx-dynamics/ the baselines the demos compare against.
 # On this project's 2-core machine the whole run takes about 30 minutes (the ARX CoPRE training
-# about 14 of them, NEXT about 10).
+# about 14 of them unloaded, 27 under load; NEXT about 3).
 #
 #   models/build.sh [WORK_DIR]      (default WORK_DIR: target/model-build)
 #
