@@ -64,6 +64,49 @@ pub struct DemoArgs {
     pub max_attempts: usize,
 }
 
+impl DemoArgs {
+    /// Checks the flags both demos share and loads the detectors' models.
+    ///
+    /// # Errors
+    /// Usage errors for no attempts, no trials, outputs with `--trials`, or bad model folders.
+    fn models(&self) -> anyhow::Result<Vec<LoadedModel>> {
+        if self.max_attempts == 0 {
+            return Err(usage(anyhow::anyhow!("--max-attempts must be at least 1")));
+        }
+        if self.trials == Some(0) {
+            return Err(usage(anyhow::anyhow!("--trials must be at least 1")));
+        }
+        if self.trials.is_some() && (self.rrd.is_some() || self.mcap.is_some()) {
+            return Err(usage(anyhow::anyhow!(
+                "--rrd and --mcap record one episode; drop them with --trials"
+            )));
+        }
+        load_models(&self.detector, self.model.as_deref())
+    }
+
+    /// The one model of a single episode.
+    ///
+    /// # Errors
+    /// A usage error when several detectors were given.
+    fn one(models: &[LoadedModel]) -> anyhow::Result<&LoadedModel> {
+        match models {
+            [model] => Ok(model),
+            _ => Err(usage(anyhow::anyhow!(
+                "one episode runs one detector; give several only with --trials"
+            ))),
+        }
+    }
+
+    /// The outputs of a single episode (its notes printed as it runs).
+    fn outputs(&self) -> Outputs {
+        Outputs {
+            rrd: self.rrd.clone(),
+            mcap: self.mcap.clone(),
+            echo: true,
+        }
+    }
+}
+
 /// Arguments of `copre place`.
 #[derive(Debug, Args)]
 pub struct PlaceArgs {
@@ -125,19 +168,8 @@ pub fn place(args: PlaceArgs) -> anyhow::Result<ExitCode> {
             "--cup-at and --nominal-scene place the cup; --scene free has none"
         )));
     }
-    if args.demo.max_attempts == 0 {
-        return Err(usage(anyhow::anyhow!("--max-attempts must be at least 1")));
-    }
-    let models = load_models(&args.demo.detector, args.demo.model.as_deref())?;
+    let models = args.demo.models()?;
     if let Some(trials) = args.demo.trials {
-        if trials == 0 {
-            return Err(usage(anyhow::anyhow!("--trials must be at least 1")));
-        }
-        if args.demo.rrd.is_some() || args.demo.mcap.is_some() {
-            return Err(usage(anyhow::anyhow!(
-                "--rrd and --mcap record one episode; drop them with --trials"
-            )));
-        }
         return print_table(&models, "cup tipped", |model| {
             run_trials(model.choice(), args.demo.seed, trials, |seed| {
                 let setup = PlaceSetup {
@@ -152,11 +184,7 @@ pub fn place(args: PlaceArgs) -> anyhow::Result<ExitCode> {
             })
         });
     }
-    let [model] = models.as_slice() else {
-        return Err(usage(anyhow::anyhow!(
-            "one episode runs one detector; give several only with --trials"
-        )));
-    };
+    let model = DemoArgs::one(&models)?;
     let cup = match (&args.cup_at, args.nominal_scene) {
         (Some(_), true) => {
             return Err(usage(anyhow::anyhow!(
@@ -181,15 +209,7 @@ pub fn place(args: PlaceArgs) -> anyhow::Result<ExitCode> {
         instance_seed: args.demo.instance_seed,
         max_attempts: args.demo.max_attempts,
     };
-    let summary = run_place(
-        &setup,
-        model,
-        &Outputs {
-            rrd: args.demo.rrd.clone(),
-            mcap: args.demo.mcap.clone(),
-            echo: true,
-        },
-    )?;
+    let summary = run_place(&setup, model, &args.demo.outputs())?;
     Ok(report(
         &summary.text(),
         summary.success,
@@ -254,9 +274,6 @@ fn load_models(
 /// Usage errors (exit 2) for bad arguments or model folders; simulator failures (exit 1).
 pub fn insert_book(args: InsertArgs) -> anyhow::Result<ExitCode> {
     use copre_sim::shelf::ShelfScene;
-    if args.demo.max_attempts == 0 {
-        return Err(usage(anyhow::anyhow!("--max-attempts must be at least 1")));
-    }
     let with_books = args.scene == InsertScene::Books;
     if let Some(mm) = args.gap_offset_mm
         && !(mm.is_finite() && mm.abs() <= 30.0)
@@ -265,14 +282,11 @@ pub fn insert_book(args: InsertArgs) -> anyhow::Result<ExitCode> {
             "--gap-offset-mm {mm}: expected a finite offset within ±30 mm"
         )));
     }
-    let models = load_models(&args.demo.detector, args.demo.model.as_deref())?;
+    let models = args.demo.models()?;
     if let Some(trials) = args.demo.trials {
-        if trials == 0 {
-            return Err(usage(anyhow::anyhow!("--trials must be at least 1")));
-        }
-        if args.demo.rrd.is_some() || args.demo.mcap.is_some() || args.gap_offset_mm.is_some() {
+        if args.gap_offset_mm.is_some() {
             return Err(usage(anyhow::anyhow!(
-                "--rrd, --mcap and --gap-offset-mm are for one episode; drop them with --trials"
+                "--gap-offset-mm sets one scene; drop it with --trials"
             )));
         }
         return print_table(&models, "books tilted", |model| {
@@ -289,11 +303,7 @@ pub fn insert_book(args: InsertArgs) -> anyhow::Result<ExitCode> {
             })
         });
     }
-    let [model] = models.as_slice() else {
-        return Err(usage(anyhow::anyhow!(
-            "one episode runs one detector; give several only with --trials"
-        )));
-    };
+    let model = DemoArgs::one(&models)?;
     let mut shelf = ShelfScene::randomized(args.demo.seed);
     if let Some(mm) = args.gap_offset_mm {
         let base = ShelfScene::new();
@@ -314,15 +324,7 @@ pub fn insert_book(args: InsertArgs) -> anyhow::Result<ExitCode> {
         max_attempts: args.demo.max_attempts,
     };
     let start = Instant::now();
-    let summary = run_insert(
-        &setup,
-        model,
-        &Outputs {
-            rrd: args.demo.rrd.clone(),
-            mcap: args.demo.mcap.clone(),
-            echo: true,
-        },
-    )?;
+    let summary = run_insert(&setup, model, &args.demo.outputs())?;
     Ok(report(
         &summary.text(),
         summary.success,
