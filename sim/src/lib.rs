@@ -90,4 +90,4 @@ pub use self::robot_kind::RobotKind;
 pub use self::scene::{
     BoxObject, ContactWrench, EeContact, ObjectId, ProbeId, Scene, SceneConfig, from_pose, to_pose,
 };
-pub use self::sim_arm::{SimArm, SimArmConfig};
+pub use self::sim_arm::{SimArm, SimArmConfig, TipPayload};

@@ -171,6 +171,10 @@ pub struct ManifestEntry {
     pub min_table_clearance_m: f64,
     /// Plant steps with any engine contact.
     pub contact_steps: u64,
+    /// A payload in the gripper that the models do not know about, kg (absent: none; the
+    /// protocol never sets it, the benchmark's payload-change trials do).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload_kg: Option<f64>,
 }
 
 /// A stack as the manifest describes it.
@@ -615,6 +619,7 @@ fn record_one(
         steady_push_force_n: r9o(report.steady_push_force_n),
         min_table_clearance_m: r9(report.min_ee_clearance_m.min(report.min_link_clearance_m)),
         contact_steps: report.contact_steps,
+        payload_kg: None,
     })
 }
 
@@ -784,6 +789,7 @@ mod tests {
                 steady_push_force_n: None,
                 min_table_clearance_m: 0.0,
                 contact_steps: 0,
+                payload_kg: None,
             })
             .collect();
         let folds = folds_of(RobotKind::G1, &entries);

@@ -113,6 +113,59 @@ pub fn plant_chain(robot: RobotKind, instance_seed: u64) -> Result<Chain> {
     }
 }
 
+/// A mass in the gripper that the nominal model, the controller's gravity compensation and every
+/// detector do not know about (a payload change): it enters the plant's last body only, as a
+/// solid 4 cm cube of `mass_kg` centred at `com_in_tip_m` (tip frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TipPayload {
+    /// Mass, kg (0 to 2).
+    pub mass_kg: f64,
+    /// Centre of mass in the tip frame, m.
+    pub com_in_tip_m: [f64; 3],
+}
+
+impl TipPayload {
+    /// Edge of the cube the inertia is computed for, m.
+    pub const EDGE_M: f64 = 0.04;
+
+    /// `mass_kg` centred `along_m` beyond the tip along the tip's x axis (the approach axis).
+    pub fn at_tip(mass_kg: f64, along_m: f64) -> Self {
+        Self {
+            mass_kg,
+            com_in_tip_m: [along_m, 0.0, 0.0],
+        }
+    }
+
+    /// `chain` with the payload combined into its last moving body.
+    ///
+    /// # Errors
+    /// A mass outside [0, 2] kg or a non-finite or farther than 0.3 m centre of mass.
+    pub fn apply(&self, chain: &Chain) -> Result<Chain> {
+        if !(self.mass_kg.is_finite() && (0.0..=2.0).contains(&self.mass_kg)) {
+            return Err(Error::InvalidParameter {
+                name: "payload.mass_kg",
+                value: self.mass_kg,
+                expected: "a mass in [0, 2] kg",
+            });
+        }
+        let com = Vector3::new(
+            self.com_in_tip_m[0],
+            self.com_in_tip_m[1],
+            self.com_in_tip_m[2],
+        );
+        let reach = com.norm();
+        if !(reach.is_finite() && reach <= 0.3) {
+            return Err(Error::InvalidParameter {
+                name: "payload.com_in_tip_m",
+                value: reach,
+                expected: "a centre of mass within 0.3 m of the tip",
+            });
+        }
+        let i = self.mass_kg * Self::EDGE_M * Self::EDGE_M / 6.0;
+        Ok(chain.with_tip_payload(self.mass_kg, com, Matrix3::identity() * i))
+    }
+}
+
 /// Settings of a [`SimArm`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimArmConfig {
@@ -136,6 +189,8 @@ pub struct SimArmConfig {
     pub sway: bool,
     /// Distance from every object within which the engine must step, m.
     pub skip_margin_m: f64,
+    /// A payload the models do not know about (`None`: the gripper as modelled).
+    pub payload: Option<TipPayload>,
 }
 
 impl SimArmConfig {
@@ -157,6 +212,7 @@ impl SimArmConfig {
             jitter_secs,
             sway: robot == RobotKind::G1,
             skip_margin_m: 0.01,
+            payload: None,
         }
     }
 }
@@ -289,12 +345,12 @@ impl SimArm {
         };
         let friction = instance.with_drift(drift);
         let presliding: Vec<f64> = (0..n).map(|_| warm.random_range(-1.0..=1.0)).collect();
-        let mut plant = ArmPlant::new(
-            plant_chain(robot, config.instance_seed)?,
-            armature_kg_m2(robot),
-            friction,
-            &config.q0_rad,
-        )?;
+        let mut plant_model = plant_chain(robot, config.instance_seed)?;
+        if let Some(p) = &config.payload {
+            plant_model = p.apply(&plant_model)?;
+        }
+        let mut plant =
+            ArmPlant::new(plant_model, armature_kg_m2(robot), friction, &config.q0_rad)?;
         // The run starts where the previous one left the gearboxes: at rest, each joint holds a
         // friction torque somewhere within ±Fc.
         plant.set_presliding_state(&presliding);

@@ -26,7 +26,7 @@ use crate::ik::{IkConfig, IkSolver};
 use crate::motion::{CartesianPath, JointStreamer};
 use crate::sdk::{ArxSdkConfig, SdkMode};
 use crate::workcell::Workcell;
-use crate::{BookStack, Error, Result, RobotKind, SceneConfig, SimArm, SimArmConfig};
+use crate::{BookStack, Error, Result, RobotKind, SceneConfig, SimArm, SimArmConfig, TipPayload};
 
 /// Normal force above which the end effector counts as in contact, N.
 pub const CONTACT_THRESHOLD_N: f64 = 0.01;
@@ -73,6 +73,8 @@ pub struct TrialSpec {
     pub scene: SceneConfig,
     /// The ARX SDK configuration (default: the L5's).
     pub sdk: Option<ArxSdkConfig>,
+    /// A payload in the gripper that the models do not know about.
+    pub payload: Option<TipPayload>,
 }
 
 impl TrialSpec {
@@ -85,6 +87,7 @@ impl TrialSpec {
             run_seed,
             scene: SimArmConfig::new(robot, 0, 0, Vec::new()).scene,
             sdk: None,
+            payload: None,
         }
     }
 }
@@ -292,6 +295,7 @@ pub fn run_trial(
     if let Some(sdk) = &spec.sdk {
         config.sdk = sdk.clone();
     }
+    config.payload = spec.payload;
     let mut arm = SimArm::new(config)?;
     let stack_id = match &stack {
         Some(s) => Some(arm.add_object(&s.object(), &cell.stack_pose(s))?),

@@ -23,7 +23,7 @@ use copre_sim::protocol::{
     Manifest, ManifestEntry, Profile, RecordConfig, Role, RunKind, prepare_output_dir, record,
 };
 use copre_sim::trial::{TrialKind, TrialSpec, run_trial};
-use copre_sim::{RobotKind, SimArmConfig};
+use copre_sim::{RobotKind, SimArmConfig, TipPayload};
 use serde::{Deserialize, Serialize};
 
 use crate::report::harness::{Dataset, G1_BUDGET, G1_WINDOW_SECS, TrainBudget, Variant};
@@ -108,6 +108,24 @@ impl BenchProfile {
         }
     }
 
+    /// The payloads of the payload-change runs, kg: 50 g (a pen, a small tool) and 200 g (a
+    /// full mug) that no model was trained or calibrated with; the CI miniature records only
+    /// the lighter.
+    pub fn payloads_kg(self) -> &'static [f64] {
+        match self {
+            Self::Tiny => &[0.05],
+            _ => &[0.05, 0.2],
+        }
+    }
+
+    /// Repeats per stack (and task-matched twins) of each payload's runs.
+    pub fn payload_repeats(self) -> usize {
+        match self {
+            Self::Tiny | Self::Quick => 1,
+            Self::Paper => 2,
+        }
+    }
+
     /// Repeats per stack of the unseen-speed trials.
     pub fn unseen_repeats(self) -> usize {
         match self {
@@ -120,15 +138,40 @@ impl BenchProfile {
 
 /// The push speed of the unseen-speed trials, m/s (the protocol pushes at 0.02, 0.04, 0.06).
 pub const UNSEEN_SPEED_M_S: f64 = 0.05;
+/// The push speed of the payload-change runs, m/s (one of the protocol's).
+pub const PAYLOAD_SPEED_M_S: f64 = 0.04;
+/// How far beyond the tip, along the approach axis, the payload's centre sits, m (held between
+/// the fingers).
+pub const PAYLOAD_COM_BEYOND_TIP_M: f64 = 0.03;
 /// The file listing the unseen-speed trials in a data folder.
 pub const EXTRA_FILE: &str = "extra_trials.json";
 
 /// Arguments of `copre benchmark`.
 #[derive(Debug, Args)]
 pub struct BenchmarkArgs {
-    /// Which robot.
-    #[arg(long, value_enum)]
-    pub robot: RobotArg,
+    /// Which simulated robot (not with `--logs`).
+    #[arg(
+        long,
+        value_enum,
+        required_unless_present = "logs",
+        conflicts_with = "logs"
+    )]
+    pub robot: Option<RobotArg>,
+    /// Benchmark on the recordings of this folder instead (logs of any arm, imported with
+    /// `copre import csv`): its `manifest.json` gives each file a role; contact logs need a
+    /// contact label. Trains the profile's methods per seed, calibrates, and reports event
+    /// recall, latency and FA_t.
+    #[arg(long, conflicts_with = "data")]
+    pub logs: Option<PathBuf>,
+    /// With `--logs`: the calibration rule, `zero-alarm` or `fa-budget=P%` (per kind).
+    #[arg(long, default_value = "zero-alarm", requires = "logs")]
+    pub rule: String,
+    /// With `--logs`: time after an event's end in which a confirmation still counts, s.
+    #[arg(long, default_value_t = 0.5, requires = "logs")]
+    pub grace_secs: f64,
+    /// With `--logs`: label stretches closer than this are one event, s.
+    #[arg(long, default_value_t = 0.1, requires = "logs")]
+    pub merge_secs: f64,
     /// How much to run (`tiny` is the CI miniature).
     #[arg(long, value_enum, default_value = "quick")]
     pub profile: BenchProfile,
@@ -150,11 +193,15 @@ pub struct BenchmarkArgs {
     pub out: PathBuf,
 }
 
-/// The unseen-speed trials of a folder.
+/// The runs of a folder beyond the protocol (`extra_trials.json`).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct ExtraTrials {
-    /// Their entries (role `contact`).
+    /// The unseen-speed contact trials (role `contact`).
     pub files: Vec<ManifestEntry>,
+    /// The payload-change runs, each with its `payload_kg`: contact trials (role `contact`)
+    /// and task-matched contact-free twins (role `heldout_task`).
+    #[serde(default)]
+    pub payload: Vec<ManifestEntry>,
 }
 
 fn default_jobs() -> usize {
@@ -199,103 +246,109 @@ fn record_protocol(
     Ok(m)
 }
 
-/// Records `repeats` contact trials per stack at [`UNSEEN_SPEED_M_S`] into `dir` and lists
-/// them in `dir/extra_trials.json`.
-fn record_unseen(
+/// One run beyond the protocol: an unseen-speed or payload-change trial.
+struct ExtraRun {
+    file: String,
+    role: Role,
+    kind: TrialKind,
+    speed_m_s: f64,
+    stack: Option<copre_sim::BookStack>,
+    repeat: usize,
+    payload: Option<TipPayload>,
+}
+
+/// Records `runs` of the robot instance `seed` into `dir` (run `k` seeded by
+/// `derive_seed(seed, seed_offset + k)`), on all cores, and returns their manifest entries.
+fn record_runs(
     robot: RobotKind,
     seed: u64,
-    repeats: usize,
+    runs: &[ExtraRun],
+    seed_offset: u64,
+    what: &str,
     dir: &Path,
 ) -> anyhow::Result<Vec<ManifestEntry>> {
     let scene = SimArmConfig::new(robot, 0, 0, Vec::new()).scene;
-    let stacks = copre_sim::paper_stacks(scene.gravity_m_s2, scene.table_friction)?;
     let nominal = copre_sim::sim_arm::nominal_chain(robot)?;
     let period = SimArmConfig::new(robot, 0, 0, Vec::new()).user_period_secs;
-    let mut plan = Vec::new();
-    for r in 0..repeats {
-        for (i, s) in stacks.iter().enumerate() {
-            plan.push((r, i, s.clone()));
-        }
-    }
-    let jobs = default_jobs().min(plan.len().max(1));
+    let jobs = default_jobs().min(runs.len().max(1));
     let next = std::sync::atomic::AtomicUsize::new(0);
     let slots: Vec<std::sync::Mutex<Option<anyhow::Result<ManifestEntry>>>> =
-        plan.iter().map(|_| std::sync::Mutex::new(None)).collect();
+        runs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    let one = |k: usize, run: &ExtraRun| -> anyhow::Result<ManifestEntry> {
+        let run_seed = copre_sim::rng::derive_seed(seed, seed_offset + k as u64);
+        let mut extra = std::collections::BTreeMap::new();
+        let kind_name = match run.kind {
+            TrialKind::Contact { .. } => "contact",
+            _ => "task_matched",
+        };
+        let role_name = match run.role {
+            Role::Contact => "contact",
+            _ => "heldout_task",
+        };
+        extra.insert("role".to_owned(), role_name.to_owned());
+        extra.insert("kind".to_owned(), kind_name.to_owned());
+        extra.insert("run_seed".to_owned(), run_seed.to_string());
+        extra.insert("instance_seed".to_owned(), seed.to_string());
+        extra.insert("speed_m_s".to_owned(), format!("{}", run.speed_m_s));
+        if let Some(stack) = &run.stack {
+            extra.insert("stack".to_owned(), stack.name.clone());
+            extra.insert(
+                "f_ref_n".to_owned(),
+                format!("{}", stack.target_resistance_n),
+            );
+        }
+        if let Some(p) = &run.payload {
+            extra.insert("payload_kg".to_owned(), format!("{}", p.mass_kg));
+        }
+        let meta = RecordingMeta {
+            robot: nominal.robot_name().to_owned(),
+            joint_names: nominal.joint_names(),
+            sample_period_secs: period,
+            producer: format!("copre benchmark {} ({what})", env!("CARGO_PKG_VERSION")),
+            extra,
+        };
+        let path = dir.join(&run.file);
+        let mut w = RecordingWriter::create(&path, &meta, Some(nominal.urdf_text()))?;
+        let mut spec = TrialSpec::new(robot, run.kind.clone(), seed, run_seed);
+        spec.scene = scene.clone();
+        spec.payload = run.payload;
+        let rep = run_trial(&spec, Some(&mut w))?;
+        w.finish()?;
+        Ok(ManifestEntry {
+            file: run.file.clone(),
+            role: run.role,
+            kind: match run.kind {
+                TrialKind::Contact { .. } => RunKind::Contact,
+                _ => RunKind::TaskMatched,
+            },
+            speed_m_s: Some(run.speed_m_s),
+            stack: run.stack.as_ref().map(|s| s.name.clone()),
+            stack_mass_kg: run.stack.as_ref().map(|s| s.mass_kg),
+            f_ref_n: run.stack.as_ref().map(|s| s.target_resistance_n),
+            repeat: run.repeat,
+            heldout_fold: None,
+            fold: None,
+            run_seed,
+            duration_secs: rep.sim_secs,
+            samples: rep.samples,
+            push_window_secs: rep.push_window_secs,
+            t_ref_secs: rep.t_ref_secs,
+            contact_onset_secs: rep.contact_onset_secs,
+            steady_push_force_n: rep.steady_push_force_n,
+            min_table_clearance_m: rep.min_ee_clearance_m.min(rep.min_link_clearance_m),
+            contact_steps: rep.contact_steps,
+            payload_kg: run.payload.map(|p| p.mass_kg),
+        })
+    };
     std::thread::scope(|scope| {
         for _ in 0..jobs {
             scope.spawn(|| {
                 loop {
                     let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    let Some((r, _, stack)) = plan.get(k) else {
+                    let Some(run) = runs.get(k) else {
                         break;
                     };
-                    let result = (|| -> anyhow::Result<ManifestEntry> {
-                        let run_seed = copre_sim::rng::derive_seed(seed, 100_000 + k as u64);
-                        let file = format!(
-                            "extra_contact_{:04.0}g_v{:03.0}_r{r}.mcap",
-                            stack.mass_kg * 1000.0,
-                            UNSEEN_SPEED_M_S * 1000.0
-                        );
-                        let mut extra = std::collections::BTreeMap::new();
-                        extra.insert("role".to_owned(), "contact".to_owned());
-                        extra.insert("kind".to_owned(), "contact".to_owned());
-                        extra.insert("run_seed".to_owned(), run_seed.to_string());
-                        extra.insert("instance_seed".to_owned(), seed.to_string());
-                        extra.insert("speed_m_s".to_owned(), format!("{UNSEEN_SPEED_M_S}"));
-                        extra.insert("stack".to_owned(), stack.name.clone());
-                        extra.insert(
-                            "f_ref_n".to_owned(),
-                            format!("{}", stack.target_resistance_n),
-                        );
-                        let meta = RecordingMeta {
-                            robot: nominal.robot_name().to_owned(),
-                            joint_names: nominal.joint_names(),
-                            sample_period_secs: period,
-                            producer: format!(
-                                "copre benchmark {} (unseen-speed trial)",
-                                env!("CARGO_PKG_VERSION")
-                            ),
-                            extra,
-                        };
-                        let path = dir.join(&file);
-                        let mut w =
-                            RecordingWriter::create(&path, &meta, Some(nominal.urdf_text()))?;
-                        let mut spec = TrialSpec::new(
-                            robot,
-                            TrialKind::Contact {
-                                stack: stack.clone(),
-                                speed_m_s: UNSEEN_SPEED_M_S,
-                            },
-                            seed,
-                            run_seed,
-                        );
-                        spec.scene = scene.clone();
-                        let rep = run_trial(&spec, Some(&mut w))?;
-                        w.finish()?;
-                        Ok(ManifestEntry {
-                            file,
-                            role: Role::Contact,
-                            kind: RunKind::Contact,
-                            speed_m_s: Some(UNSEEN_SPEED_M_S),
-                            stack: Some(stack.name.clone()),
-                            stack_mass_kg: Some(stack.mass_kg),
-                            f_ref_n: Some(stack.target_resistance_n),
-                            repeat: *r,
-                            heldout_fold: None,
-                            fold: None,
-                            run_seed,
-                            duration_secs: rep.sim_secs,
-                            samples: rep.samples,
-                            push_window_secs: rep.push_window_secs,
-                            t_ref_secs: rep.t_ref_secs,
-                            contact_onset_secs: rep.contact_onset_secs,
-                            steady_push_force_n: rep.steady_push_force_n,
-                            min_table_clearance_m: rep
-                                .min_ee_clearance_m
-                                .min(rep.min_link_clearance_m),
-                            contact_steps: rep.contact_steps,
-                        })
-                    })();
+                    let result = one(k, run);
                     if let Ok(mut s) = slots[k].lock() {
                         *s = Some(result);
                     }
@@ -307,28 +360,121 @@ fn record_unseen(
     for s in slots {
         match s.into_inner().ok().flatten() {
             Some(Ok(e)) => files.push(e),
-            Some(Err(e)) => return Err(e.context("recording an unseen-speed trial")),
-            None => anyhow::bail!("an unseen-speed trial was not recorded"),
+            Some(Err(e)) => return Err(e.context(format!("recording a run ({what})"))),
+            None => anyhow::bail!("a run ({what}) was not recorded"),
         }
     }
-    let text = serde_json::to_string_pretty(&ExtraTrials {
-        files: files.clone(),
-    })?;
-    crate::report::write_atomically(&dir.join(EXTRA_FILE), &(text + "\n"))?;
     Ok(files)
 }
 
-/// Reads `dir/extra_trials.json` if it exists.
-pub fn read_extra(dir: &Path) -> anyhow::Result<Vec<ManifestEntry>> {
+/// The contact trials at [`UNSEEN_SPEED_M_S`]: `repeats` per stack.
+fn unseen_runs(stacks: &[copre_sim::BookStack], repeats: usize) -> Vec<ExtraRun> {
+    let mut runs = Vec::new();
+    for r in 0..repeats {
+        for stack in stacks {
+            runs.push(ExtraRun {
+                file: format!(
+                    "extra_contact_{:04.0}g_v{:03.0}_r{r}.mcap",
+                    stack.mass_kg * 1000.0,
+                    UNSEEN_SPEED_M_S * 1000.0
+                ),
+                role: Role::Contact,
+                kind: TrialKind::Contact {
+                    stack: stack.clone(),
+                    speed_m_s: UNSEEN_SPEED_M_S,
+                },
+                speed_m_s: UNSEEN_SPEED_M_S,
+                stack: Some(stack.clone()),
+                repeat: r,
+                payload: None,
+            });
+        }
+    }
+    runs
+}
+
+/// The payload-change runs at [`PAYLOAD_SPEED_M_S`]: for each payload, `repeats` contact
+/// trials per stack and `repeats` task-matched contact-free twins (for the FA_t).
+fn payload_runs(
+    stacks: &[copre_sim::BookStack],
+    payloads_kg: &[f64],
+    repeats: usize,
+) -> Vec<ExtraRun> {
+    let mut runs = Vec::new();
+    for &kg in payloads_kg {
+        let payload = Some(TipPayload::at_tip(kg, PAYLOAD_COM_BEYOND_TIP_M));
+        let grams = kg * 1000.0;
+        for r in 0..repeats {
+            runs.push(ExtraRun {
+                file: format!(
+                    "payload_{grams:03.0}g_task_v{:03.0}_r{r}.mcap",
+                    PAYLOAD_SPEED_M_S * 1000.0
+                ),
+                role: Role::HeldoutTask,
+                kind: TrialKind::TaskMatched {
+                    speed_m_s: PAYLOAD_SPEED_M_S,
+                },
+                speed_m_s: PAYLOAD_SPEED_M_S,
+                stack: None,
+                repeat: r,
+                payload,
+            });
+            for stack in stacks {
+                runs.push(ExtraRun {
+                    file: format!(
+                        "payload_{grams:03.0}g_contact_{:04.0}g_v{:03.0}_r{r}.mcap",
+                        stack.mass_kg * 1000.0,
+                        PAYLOAD_SPEED_M_S * 1000.0
+                    ),
+                    role: Role::Contact,
+                    kind: TrialKind::Contact {
+                        stack: stack.clone(),
+                        speed_m_s: PAYLOAD_SPEED_M_S,
+                    },
+                    speed_m_s: PAYLOAD_SPEED_M_S,
+                    stack: Some(stack.clone()),
+                    repeat: r,
+                    payload,
+                });
+            }
+        }
+    }
+    runs
+}
+
+/// Records the profile's unseen-speed and payload-change runs into `dir` and lists them in
+/// `dir/extra_trials.json`.
+fn record_extra(
+    robot: RobotKind,
+    seed: u64,
+    profile: BenchProfile,
+    dir: &Path,
+) -> anyhow::Result<ExtraTrials> {
+    let scene = SimArmConfig::new(robot, 0, 0, Vec::new()).scene;
+    let stacks = copre_sim::paper_stacks(scene.gravity_m_s2, scene.table_friction)?;
+    let unseen = unseen_runs(&stacks, profile.unseen_repeats());
+    let payload = payload_runs(&stacks, profile.payloads_kg(), profile.payload_repeats());
+    let extra = ExtraTrials {
+        files: record_runs(robot, seed, &unseen, 100_000, "unseen-speed trial", dir)?,
+        payload: record_runs(robot, seed, &payload, 200_000, "payload-change run", dir)?,
+    };
+    let text = serde_json::to_string_pretty(&extra)?;
+    crate::report::write_atomically(&dir.join(EXTRA_FILE), &(text + "\n"))?;
+    Ok(extra)
+}
+
+/// Reads `dir/extra_trials.json` if it exists (an empty list otherwise).
+///
+/// # Errors
+/// A usage error naming the file when it is unreadable or malformed.
+pub fn read_extra(dir: &Path) -> anyhow::Result<ExtraTrials> {
     let path = dir.join(EXTRA_FILE);
     if !path.is_file() {
-        return Ok(Vec::new());
+        return Ok(ExtraTrials::default());
     }
     let text =
         std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let e: ExtraTrials = serde_json::from_str(&text)
-        .map_err(|e| usage(anyhow::anyhow!("{}: {e}", path.display())))?;
-    Ok(e.files)
+    serde_json::from_str(&text).map_err(|e| usage(anyhow::anyhow!("{}: {e}", path.display())))
 }
 
 /// The data, recorded or reused, and how long recording took.
@@ -375,13 +521,19 @@ pub fn prepare_data(
                 dir.display()
             );
             record_protocol(robot, profile.protocol(), instance_seed, jobs, &dir)?;
-            if profile.unseen_repeats() > 0 {
-                eprintln!(
-                    "recording {} unseen-speed trials at {UNSEEN_SPEED_M_S} m/s",
-                    5 * profile.unseen_repeats()
-                );
-                record_unseen(robot, instance_seed, profile.unseen_repeats(), &dir)?;
-            }
+            eprintln!(
+                "recording {} unseen-speed trials at {UNSEEN_SPEED_M_S} m/s and {} \
+                 payload-change runs ({} kg)",
+                5 * profile.unseen_repeats(),
+                6 * profile.payload_repeats() * profile.payloads_kg().len(),
+                profile
+                    .payloads_kg()
+                    .iter()
+                    .map(|k| k.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            record_extra(robot, instance_seed, profile, &dir)?;
             (dir, true)
         }
     };
@@ -392,7 +544,7 @@ pub fn prepare_data(
     };
     let t1 = Instant::now();
     let extra = read_extra(&dir)?;
-    let dataset = Dataset::read(&dir, &extra)?;
+    let dataset = Dataset::read(&dir, &extra.files, &extra.payload)?;
     if dataset.robot != robot {
         return Err(usage(anyhow::anyhow!(
             "{}: recorded for the {}, not the {}",
@@ -484,6 +636,30 @@ pub fn data_rows(ds: &Dataset) -> Vec<DataRow> {
             "evaluation only (unseen-speed recall)",
         );
     }
+    let payload_runs = ds
+        .payload
+        .iter()
+        .map(|(kg, t)| (*kg, &t.file, "contact".to_owned(), "recall"))
+        .chain(
+            ds.payload_free
+                .iter()
+                .map(|(kg, f)| (*kg, f, "task-matched".to_owned(), "FA_t")),
+        );
+    for (kg, file, kind, what) in payload_runs {
+        let (samples, secs) = ds.eval.get(file).map_or((0, 0.0), |r| {
+            (
+                r.samples.len(),
+                r.samples.last().map_or(0.0, |s| s.state.t_secs),
+            )
+        });
+        add(
+            "extra".to_owned(),
+            format!("{kind} with a {:.0} g payload", kg * 1000.0),
+            samples,
+            secs,
+            &format!("evaluation only (payload-change {what})"),
+        );
+    }
     rows
 }
 
@@ -569,12 +745,13 @@ pub fn methods(profile: BenchProfile) -> Vec<Variant> {
 
 /// The notes every report carries.
 pub fn standard_notes(ds: &Dataset) -> Vec<String> {
-    let mut n = vec![
-        "Recall under a payload change is not measured: the simulator's protocol has no \
-         payload option yet (the G1 plant already carries a 0–20 g hand perturbation per \
-         instance)."
-            .to_owned(),
-    ];
+    let mut n = Vec::new();
+    if ds.payload.is_empty() && ds.payload_free.is_empty() {
+        n.push(
+            "No payload-change runs in this data folder (recorded by every benchmark profile)."
+                .to_owned(),
+        );
+    }
     if ds.unseen.is_empty() {
         n.push(
             "No unseen-speed trials in this data folder (recorded by the quick and paper \
@@ -588,11 +765,24 @@ pub fn standard_notes(ds: &Dataset) -> Vec<String> {
 /// `copre benchmark`.
 pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
     let start = Instant::now();
-    let robot: RobotKind = a.robot.into();
     let seeds = a.seeds.clone().unwrap_or_else(|| a.profile.seeds());
     if seeds.is_empty() {
         return Err(usage(anyhow::anyhow!("--seeds: give at least one seed")));
     }
+    let robot: RobotKind = match (a.robot, &a.logs) {
+        (_, Some(dir)) => {
+            let settings = crate::logs_bench::LogBenchSettings {
+                profile: a.profile,
+                seeds,
+                rule: crate::cmd_detect::parse_rule(&a.rule)?,
+                grace_secs: a.grace_secs,
+                merge_secs: a.merge_secs,
+            };
+            return crate::logs_bench::run(dir, &a.out, &settings);
+        }
+        (Some(r), None) => r.into(),
+        (None, None) => return Err(usage(anyhow::anyhow!("give --robot or --logs"))),
+    };
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let prep = prepare_data(
         robot,
@@ -604,12 +794,14 @@ pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
     )?;
     let ds = &prep.dataset;
     eprintln!(
-        "data: {} training, {} validation, {} other runs, {} contact trials (+{} unseen-speed)",
+        "data: {} training, {} validation, {} other runs, {} contact trials (+{} unseen-speed, \
+         +{} with a payload)",
         ds.train.len(),
         ds.validation.len(),
         ds.eval.len(),
         ds.contact.len(),
-        ds.unseen.len()
+        ds.unseen.len(),
+        ds.payload.len()
     );
     let budget = a.profile.budget();
     let variants = methods(a.profile);

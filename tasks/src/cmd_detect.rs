@@ -100,7 +100,11 @@ fn read_runs(files: &[(PathBuf, Option<String>)]) -> anyhow::Result<Vec<RunData>
 }
 
 /// The chain of a recording's URDF.
-fn chain_of(run: &RunData, base: Option<&str>, tip: Option<&str>) -> anyhow::Result<Chain> {
+pub(crate) fn chain_of(
+    run: &RunData,
+    base: Option<&str>,
+    tip: Option<&str>,
+) -> anyhow::Result<Chain> {
     let urdf = run.urdf_text.as_deref().ok_or_else(|| {
         usage(anyhow::anyhow!(
             "{}: no /robot_description: the recording carries no URDF",
@@ -212,7 +216,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn parse_rule(text: &str) -> anyhow::Result<CalibrationRule> {
+pub(crate) fn parse_rule(text: &str) -> anyhow::Result<CalibrationRule> {
     if text == "zero-alarm" {
         return Ok(CalibrationRule::ZeroAlarm);
     }

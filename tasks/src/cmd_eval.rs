@@ -17,7 +17,7 @@ use clap::Args;
 use copre_detector::calibrate::ScoreSeries;
 use copre_detector::dataset::RunData;
 use copre_detector::metrics::{
-    TrialOutcome, event_outcomes, false_alarm_fraction_where, label_events, labels_at,
+    LabelEvent, TrialOutcome, event_outcomes, false_alarm_fraction_where, label_events, labels_at,
     recall_with_ci,
 };
 use copre_detector::{ModelArtifact, evaluate_run};
@@ -86,6 +86,70 @@ struct EvalJson {
     event_list: Vec<EventJson>,
 }
 
+/// How labelled logs are scored: the threshold and K rule of the model, and the event rules.
+#[derive(Clone, Copy, Debug)]
+pub struct LabelRule {
+    /// The threshold γ.
+    pub gamma: f64,
+    /// Consecutive samples that confirm.
+    pub k: usize,
+    /// The unmonitored start of each log, s.
+    pub skip_secs: f64,
+    /// Time after an event's end in which a confirmation still counts (and FA_t skips), s.
+    pub grace_secs: f64,
+    /// Label stretches closer than this are one event, s.
+    pub merge_secs: f64,
+}
+
+/// One labelled log under a [`LabelRule`].
+#[derive(Clone, Debug)]
+pub struct LabelledRun {
+    /// Its contact events (label stretches).
+    pub events: Vec<LabelEvent>,
+    /// The confirmation time of each event, if detected.
+    pub detected_at: Vec<Option<f64>>,
+    /// Confirmed-alarm fraction of the label-free time.
+    pub fa_t: f64,
+    /// The label-free time monitored, s.
+    pub label_free_secs: f64,
+}
+
+/// Scores one log against its contact labels (an empty label list: the whole log is label-free).
+pub fn evaluate_labelled(
+    series: &ScoreSeries,
+    labels: &[(f64, bool)],
+    rule: LabelRule,
+) -> LabelledRun {
+    let events = label_events(labels, rule.merge_secs);
+    let detected_at = event_outcomes(series, &events, rule.gamma, rule.k, rule.grace_secs);
+    let label = labels_at(&series.t_secs, labels);
+    let near_event = |t: f64| {
+        events
+            .iter()
+            .any(|e| t >= e.start_secs && t <= e.end_secs + rule.grace_secs)
+    };
+    let monitored = |_: usize, i: usize| !label[i] && !near_event(series.t_secs[i]);
+    let fa_t = false_alarm_fraction_where(
+        std::slice::from_ref(series),
+        rule.gamma,
+        rule.k,
+        rule.skip_secs,
+        &monitored,
+    );
+    let w = copre_detector::calibrate::sample_weights(&series.t_secs);
+    let t0 = series.t_secs.first().copied().unwrap_or(0.0);
+    let label_free_secs: f64 = (0..series.t_secs.len())
+        .filter(|&i| series.t_secs[i] >= t0 + rule.skip_secs && monitored(0, i))
+        .map(|i| w[i])
+        .sum();
+    LabelledRun {
+        events,
+        detected_at,
+        fa_t,
+        label_free_secs,
+    }
+}
+
 /// `copre eval`.
 pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     if !(a.grace_secs >= 0.0 && a.merge_secs >= 0.0) {
@@ -130,8 +194,19 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             t_secs: outs.iter().map(|o| o.t_secs).collect(),
             score: outs.iter().map(|o| o.score).collect(),
         };
-        let events = label_events(&gt.contact_label, a.merge_secs);
-        let found = event_outcomes(&series, &events, gamma, k, a.grace_secs);
+        let lab = evaluate_labelled(
+            &series,
+            &gt.contact_label,
+            LabelRule {
+                gamma,
+                k,
+                skip_secs: skip,
+                grace_secs: a.grace_secs,
+                merge_secs: a.merge_secs,
+            },
+        );
+        let (events, found, fa, free) =
+            (lab.events, lab.detected_at, lab.fa_t, lab.label_free_secs);
         let name = path.display().to_string();
         for (i, (e, at)) in events.iter().zip(&found).enumerate() {
             outcomes.push(TrialOutcome {
@@ -149,21 +224,6 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
                 latency_ms: latency,
             });
         }
-        let label = labels_at(&series.t_secs, &gt.contact_label);
-        let near_event = |t: f64| {
-            events
-                .iter()
-                .any(|e| t >= e.start_secs && t <= e.end_secs + a.grace_secs)
-        };
-        let monitored = |_: usize, i: usize| !label[i] && !near_event(series.t_secs[i]);
-        let fa =
-            false_alarm_fraction_where(std::slice::from_ref(&series), gamma, k, skip, &monitored);
-        let w = copre_detector::calibrate::sample_weights(&series.t_secs);
-        let t0 = series.t_secs.first().copied().unwrap_or(0.0);
-        let free: f64 = (0..series.t_secs.len())
-            .filter(|&i| series.t_secs[i] >= t0 + skip && monitored(0, i))
-            .map(|i| w[i])
-            .sum();
         alarm_secs += fa * free;
         free_secs += free;
         let detected = found.iter().filter(|x| x.is_some()).count();

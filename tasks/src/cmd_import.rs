@@ -527,9 +527,15 @@ fn read_file(path: &Path, m: &ImportMap, out: &mut Vec<Row>) -> anyhow::Result<(
                 None => Ok(vec![0.0; n]),
             }
         };
+        // An absent q̇_cmd or τ_ff is 0 (a position-streaming logger); an absent q_cmd is the
+        // measured position (the best a log without it allows: no tracking error, and the
+        // position follows contact), never 0 rad.
         let command = if any_cmd {
             Some([
-                opt(&cols.q_cmd, m.q_scale)?,
+                match &cols.q_cmd {
+                    Some(c) => joint(c, m.q_scale)?,
+                    None => state.q_rad.clone(),
+                },
                 opt(&cols.qd_cmd, m.qd_scale)?,
                 opt(&cols.tau_ff, 1.0)?,
             ])

@@ -1,4 +1,5 @@
-//! `copre log ...`: inspect a recording.
+//! `copre log ...`: inspect a recording, or export it as CSV with the column map that imports
+//! it back (`copre import csv`).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -18,6 +19,19 @@ pub enum LogCommand {
         /// The MCAP file.
         file: std::path::PathBuf,
     },
+    /// Write a recording's samples as CSV: time, q, q̇, τ, the command in force (q_cmd, q̇_cmd,
+    /// τ_ff) and, when the recording has one, the contact label; plus the `copre import csv`
+    /// map that reads the file back.
+    Export {
+        /// The MCAP file.
+        file: std::path::PathBuf,
+        /// The CSV to write.
+        #[arg(long)]
+        out: std::path::PathBuf,
+        /// Where to write the import map (default: OUT with `.map.toml` appended).
+        #[arg(long)]
+        map: Option<std::path::PathBuf>,
+    },
 }
 
 /// Runs a `copre log` subcommand.
@@ -27,7 +41,120 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
             print!("{}", info(&file)?);
             Ok(ExitCode::SUCCESS)
         }
+        LogCommand::Export { file, out, map } => {
+            let map = map.unwrap_or_else(|| {
+                let mut m = out.clone().into_os_string();
+                m.push(".map.toml");
+                m.into()
+            });
+            let rows = export(&file, &out, &map)?;
+            println!(
+                "wrote {rows} rows to {} and its import map to {}",
+                out.display(),
+                map.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
     }
+}
+
+/// Writes `file`'s samples to `csv` and the import map to `map` (both atomically); returns the
+/// rows written.
+fn export(file: &Path, csv: &Path, map: &Path) -> anyhow::Result<usize> {
+    let rec = read_recording(file).map_err(crate::usage)?;
+    let gt = copre_robot::recording::read_ground_truth(file).map_err(crate::usage)?;
+    let n = rec.meta.joint_names.len();
+    let times: Vec<f64> = rec.samples.iter().map(|s| s.state.t_secs).collect();
+    let labels = (!gt.contact_label.is_empty())
+        .then(|| copre_detector::metrics::labels_at(&times, &gt.contact_label));
+    let names = |p: &str| -> Vec<String> { (1..=n).map(|j| format!("{p}{j}")).collect() };
+    let groups = ["q", "dq", "tau", "q_cmd_", "dq_cmd_", "tau_ff_"];
+    let mut header = vec!["time_s".to_owned()];
+    for g in groups {
+        header.extend(names(g));
+    }
+    if labels.is_some() {
+        header.push("in_contact".to_owned());
+    }
+    let mut text = header.join(",");
+    text.push('\n');
+    for (i, s) in rec.samples.iter().enumerate() {
+        let (st, c) = (&s.state, &s.command);
+        write!(text, "{}", st.t_secs)?;
+        for v in [
+            &st.q_rad,
+            &st.qd_rad_s,
+            &st.tau_nm,
+            &c.q_rad,
+            &c.qd_rad_s,
+            &c.tau_ff_nm,
+        ] {
+            for x in v {
+                // Shortest text that reads back to the same f64.
+                write!(text, ",{x}")?;
+            }
+        }
+        if let Some(l) = &labels {
+            write!(text, ",{}", u8::from(l[i]))?;
+        }
+        text.push('\n');
+    }
+    let list = |g: &str| -> String {
+        let v: Vec<String> = names(g).iter().map(|c| format!("\"{c}\"")).collect();
+        format!("[{}]", v.join(", "))
+    };
+    let mut m = String::new();
+    writeln!(
+        m,
+        "# Import map written by `copre log export` for {}.",
+        file.display()
+    )?;
+    if !rec.meta.robot.is_empty() {
+        writeln!(m, "robot = {:?}", rec.meta.robot)?;
+    }
+    writeln!(m, "\n[csv]\ndelimiter = \",\"\nheader = true\n")?;
+    writeln!(m, "[time]\ncolumn = \"time_s\"\nunit = \"s\"\n")?;
+    writeln!(m, "[units]\nposition = \"rad\"\nvelocity = \"rad/s\"\n")?;
+    writeln!(m, "[columns]")?;
+    for (key, g) in [
+        ("q", "q"),
+        ("qd", "dq"),
+        ("tau", "tau"),
+        ("q_cmd", "q_cmd_"),
+        ("qd_cmd", "dq_cmd_"),
+        ("tau_ff", "tau_ff_"),
+    ] {
+        writeln!(m, "{key} = {}", list(g))?;
+    }
+    if labels.is_some() {
+        writeln!(m, "contact = \"in_contact\"")?;
+    }
+    // Gains go in the map when they are constant over the log (the importer takes constant
+    // gains only).
+    if let Some(first) = rec.samples.first() {
+        let (kp, kd) = (&first.command.kp, &first.command.kd);
+        let constant = rec
+            .samples
+            .iter()
+            .all(|s| &s.command.kp == kp && &s.command.kd == kd);
+        if constant && kp.len() == n && kd.len() == n {
+            let fmt = |v: &[f64]| {
+                v.iter()
+                    .map(|x| format!("{x:?}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            writeln!(m, "\n[gains]\nkp = [{}]\nkd = [{}]", fmt(kp), fmt(kd))?;
+        } else {
+            writeln!(
+                m,
+                "\n# The command gains vary over the log; the import leaves them out."
+            )?;
+        }
+    }
+    crate::report::write_atomically(csv, &text)?;
+    crate::report::write_atomically(map, &m)?;
+    Ok(rec.samples.len())
 }
 
 /// How many gaps, duplicates or reversals are listed one by one before "... and N more".

@@ -12,6 +12,7 @@ mod cmd_log;
 mod cmd_model;
 mod cmd_sim;
 mod demo;
+mod logs_bench;
 mod report;
 
 use std::process::ExitCode;

@@ -7,7 +7,9 @@ use copre_sim::ik::{IkConfig, IkSolver};
 use copre_sim::sdk::{DampingCause, SdkMode};
 use copre_sim::trial::{TrialKind, TrialSpec, run_trial, start_configuration};
 use copre_sim::workcell::Workcell;
-use copre_sim::{PAPER_SLIDING_RESISTANCE_N, RobotKind, SimArm, SimArmConfig, paper_stacks};
+use copre_sim::{
+    PAPER_SLIDING_RESISTANCE_N, RobotKind, SimArm, SimArmConfig, TipPayload, paper_stacks,
+};
 
 /// An arm at the push path's hover pose, holding it with the cell's gains, drifts less than
 /// 0.5 mm between 1 s and 5 s (after the start-up transient of the model error; measured
@@ -184,5 +186,71 @@ fn over_current_enters_damping_in_the_loop() {
         // Without position control or gravity compensation the arm has sunk.
         let sunk = pose.translation.z - arm.world_from_tip().translation.z;
         assert!(sunk > 0.01, "sank only {sunk} m");
+    }
+}
+
+/// A payload the models do not know about loads the plant only: holding a pose with 0.2 kg in the
+/// gripper, the motors' torque differs from the run without it by the payload's gravity torque
+/// (the chain with the payload minus the chain without it) within the friction torques the
+/// gearbox holds at rest in the two runs (measured: joint 2 −0.408 N·m against −0.471 N·m, the
+/// gearbox holding 0.113 and 0.038 N·m) plus 5 % of the largest entry, and its mass is refused
+/// outside [0, 2] kg.
+#[test]
+fn a_payload_adds_its_gravity_torque_to_the_plant_only() {
+    let robot = RobotKind::Arx;
+    let cell = Workcell::of(robot);
+    let nominal = copre_sim::sim_arm::nominal_chain(robot).unwrap();
+    let solver = IkSolver::new(&nominal, IkConfig::default());
+    let pose = *cell.push_path(0.04).start();
+    let q0 = start_configuration(&cell, &solver, &pose).unwrap();
+    let payload = TipPayload::at_tip(0.2, 0.03);
+    let held_torques = |payload: Option<TipPayload>| {
+        let mut config = SimArmConfig::new(robot, 3, 4, q0.clone());
+        config.scene = cell.scene_config(&config.scene);
+        config.payload = payload;
+        let mut arm = SimArm::new(config).unwrap();
+        let cmd = JointCommand::hold(q0.clone(), cell.kp.clone(), cell.kd.clone());
+        let mut sum = vec![0.0; q0.len()];
+        let mut n = 0.0;
+        while arm.t_secs() < 3.0 {
+            arm.read_state().unwrap();
+            arm.send_command(&cmd).unwrap();
+            if arm.t_secs() > 2.0 {
+                for (s, t) in sum.iter_mut().zip(arm.motor_torques_nm()) {
+                    *s += t;
+                }
+                n += 1.0;
+            }
+        }
+        (
+            sum.iter().map(|s| s / n).collect::<Vec<f64>>(),
+            arm.true_q_rad().to_vec(),
+            arm.plant().coulomb_torques_nm(),
+        )
+    };
+    let (without, _, hold0) = held_torques(None);
+    let (with, q, hold1) = held_torques(Some(payload));
+    let plant = copre_sim::sim_arm::plant_chain(robot, 3).unwrap();
+    let g = copre_robot::math::Vector3::new(0.0, 0.0, -9.81);
+    let expected: Vec<f64> = payload
+        .apply(&plant)
+        .unwrap()
+        .gravity_torques(&q, &g)
+        .iter()
+        .zip(plant.gravity_torques(&q, &g).iter())
+        .map(|(a, b)| a - b)
+        .collect();
+    let scale = expected.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    assert!(scale > 0.1, "the payload's gravity torque: {expected:?}");
+    for (j, e) in expected.iter().enumerate() {
+        let got = with[j] - without[j];
+        assert!(
+            (got - e).abs() < hold1[j].abs() + hold0[j].abs() + 0.05 * scale,
+            "joint {j}: Δτ {got:.4} N·m against {e:.4} N·m (Coulomb {:.3})",
+            hold1[j]
+        );
+    }
+    for bad in [-0.1, 2.5, f64::NAN] {
+        assert!(TipPayload::at_tip(bad, 0.0).apply(&plant).is_err());
     }
 }

@@ -30,7 +30,8 @@ use copre_sim::protocol::{Manifest, ManifestEntry, Role, RunKind};
 use serde::{Deserialize, Serialize};
 
 use crate::report::results::{
-    CalibrationResult, Curve, GammaRecord, GroundTruthResult, MethodResult, Summary, TrainInfo,
+    CalibrationResult, Curve, GammaRecord, GroundTruthResult, MethodResult, PayloadResult, Summary,
+    TrainInfo,
 };
 
 /// Bootstrap resamples of every recall CI.
@@ -104,6 +105,11 @@ pub struct Dataset {
     pub contact: Vec<ContactTrial>,
     /// Contact trials at a speed not in the training data (evaluated in every split).
     pub unseen: Vec<ContactTrial>,
+    /// Contact trials with a payload no model knows about, and its mass, kg (evaluated in
+    /// every split).
+    pub payload: Vec<(f64, ContactTrial)>,
+    /// Task-matched contact-free runs with such a payload, and its mass, kg (their FA_t).
+    pub payload_free: Vec<(f64, String)>,
     /// The calibration splits.
     pub splits: Vec<Split>,
     /// The nominal chain.
@@ -133,12 +139,16 @@ fn trial_of(dir: &Path, e: &ManifestEntry) -> anyhow::Result<ContactTrial> {
 }
 
 impl Dataset {
-    /// Reads the protocol in `dir` and the unseen-speed trials listed in `extra`
-    /// (manifest entries of files in `dir`).
+    /// Reads the protocol in `dir`, the unseen-speed trials listed in `extra` and the
+    /// payload-change runs listed in `payload` (manifest entries of files in `dir`).
     ///
     /// # Errors
     /// A usage error naming the file for a missing or malformed manifest or recording.
-    pub fn read(dir: &Path, extra: &[ManifestEntry]) -> anyhow::Result<Self> {
+    pub fn read(
+        dir: &Path,
+        extra: &[ManifestEntry],
+        payload: &[ManifestEntry],
+    ) -> anyhow::Result<Self> {
         let manifest = Manifest::read(dir).map_err(crate::usage)?;
         let robot = copre_sim::protocol::robot_from_name(&manifest.robot).ok_or_else(|| {
             crate::usage(anyhow::anyhow!(
@@ -180,6 +190,26 @@ impl Dataset {
             let mut t = trial_of(dir, e)?;
             t.fold = None;
             unseen.push(t);
+        }
+        let (mut payload_trials, mut payload_free) = (Vec::new(), Vec::new());
+        for e in payload {
+            let kg = e.payload_kg.ok_or_else(|| {
+                crate::usage(anyhow::anyhow!(
+                    "{}: payload entry {} has no `payload_kg`",
+                    dir.join(crate::cmd_benchmark::EXTRA_FILE).display(),
+                    e.file
+                ))
+            })?;
+            eval.insert(e.file.clone(), read(e)?);
+            if e.role == Role::Contact {
+                let gt = read_ground_truth(&dir.join(&e.file)).map_err(crate::usage)?;
+                truth.insert(e.file.clone(), gt);
+                let mut t = trial_of(dir, e)?;
+                t.fold = None;
+                payload_trials.push((kg, t));
+            } else {
+                payload_free.push((kg, e.file.clone()));
+            }
         }
         let files = |pred: &dyn Fn(&ManifestEntry) -> bool| -> Vec<String> {
             manifest
@@ -259,6 +289,8 @@ impl Dataset {
             truth,
             contact,
             unseen,
+            payload: payload_trials,
+            payload_free,
             splits,
             chain,
         })
@@ -417,6 +449,31 @@ pub fn train(
     budget: TrainBudget,
     step: &str,
 ) -> anyhow::Result<Trained> {
+    train_on(
+        &ds.train,
+        &ds.validation,
+        &ds.chain,
+        spec,
+        seed,
+        budget,
+        step,
+    )
+}
+
+/// Trains `spec` with `seed` on `train` (checkpoints chosen on `validation`) for `chain`,
+/// showing progress under `step`.
+///
+/// # Errors
+/// Training errors.
+pub fn train_on(
+    train: &[RunData],
+    validation: &[RunData],
+    chain: &Chain,
+    spec: &ModelSpec,
+    seed: u64,
+    budget: TrainBudget,
+    step: &str,
+) -> anyhow::Result<Trained> {
     let mut cfg = MethodConfig::with_seed(seed);
     let max_epochs = budget.max_epochs_of(spec.method);
     cfg.train.max_epochs = max_epochs;
@@ -431,20 +488,13 @@ pub fn train(
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     bar.set_prefix(step.to_owned());
-    let artifact = train_method(
-        spec.method,
-        &ds.train,
-        &ds.validation,
-        &cfg,
-        &ds.chain,
-        &mut |e| {
-            bar.set_position(e.epoch as u64);
-            bar.set_message(format!(
-                "val {:.5} (best {:.5})",
-                e.val_loss, e.best_val_loss
-            ));
-        },
-    )
+    let artifact = train_method(spec.method, train, validation, &cfg, chain, &mut |e| {
+        bar.set_position(e.epoch as u64);
+        bar.set_message(format!(
+            "val {:.5} (best {:.5})",
+            e.val_loss, e.best_val_loss
+        ));
+    })
     .with_context(|| format!("training {} (seed {seed})", spec.key()))?;
     bar.finish_and_clear();
     let s = &artifact.config.training;
@@ -501,13 +551,24 @@ pub fn score_all(
     Ok(out)
 }
 
+/// The set a contact trial belongs to.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TrialSet {
+    /// The protocol's contact trials (the paper's metrics).
+    Protocol,
+    /// At a speed not in the training data.
+    UnseenSpeed,
+    /// With a payload of this mass (kg) that no model knows about.
+    Payload(f64),
+}
+
 /// One evaluation of one trial.
 #[derive(Clone, Debug)]
 pub struct Evaluation {
     /// The trial's outcome.
     pub outcome: TrialOutcome,
-    /// Whether it is an unseen-speed trial.
-    pub unseen: bool,
+    /// Which set of trials it belongs to.
+    pub set: TrialSet,
     /// Latency from the contact onset, s.
     pub latency_secs: Option<f64>,
     /// True force magnitude at the detection, N.
@@ -526,6 +587,21 @@ pub struct SeedEval {
     pub evals: [Vec<Evaluation>; 2],
     /// Held-out (task, broad) FA_t per calibration, pooled over splits.
     pub fa_t: [(f64, f64); 2],
+    /// FA_t of the payload runs per calibration: (payload kg, FA_t), pooled over splits.
+    pub payload_fa_t: [Vec<(f64, f64)>; 2],
+}
+
+/// The payload masses of the data's payload-change runs, kg, ascending.
+fn payload_masses(ds: &Dataset) -> Vec<f64> {
+    let mut kg: Vec<f64> = ds
+        .payload
+        .iter()
+        .map(|(k, _)| *k)
+        .chain(ds.payload_free.iter().map(|(k, _)| *k))
+        .collect();
+    kg.sort_by(f64::total_cmp);
+    kg.dedup();
+    kg
 }
 
 /// The true force at `t` (the latest wrench sample at or before it).
@@ -605,6 +681,7 @@ pub fn evaluate_seed(
     let mut gammas = Vec::new();
     let mut evals: [Vec<Evaluation>; 2] = [Vec::new(), Vec::new()];
     let mut held: [(Vec<ScoreSeries>, Vec<ScoreSeries>); 2] = Default::default();
+    let mut payload_held: [Vec<(f64, ScoreSeries)>; 2] = Default::default();
     for split in &ds.splits {
         let g_t =
             calibrate_threshold(&[set(&split.cal_task)], rule, confirm).max(f64::MIN_POSITIVE);
@@ -629,12 +706,18 @@ pub fn evaluate_seed(
                     held[c].1.push(normalised(&s.series, gamma));
                 }
             }
+            for (kg, f) in &ds.payload_free {
+                if let Some(s) = scored.get(f) {
+                    payload_held[c].push((*kg, normalised(&s.series, gamma)));
+                }
+            }
             let trials = split
                 .contact
                 .iter()
-                .map(|&i| (false, &ds.contact[i]))
-                .chain(ds.unseen.iter().map(|t| (true, t)));
-            for (unseen, t) in trials {
+                .map(|&i| (TrialSet::Protocol, &ds.contact[i]))
+                .chain(ds.unseen.iter().map(|t| (TrialSet::UnseenSpeed, t)))
+                .chain(ds.payload.iter().map(|(kg, t)| (TrialSet::Payload(*kg), t)));
+            for (set, t) in trials {
                 let Some(s) = scored.get(&t.file) else {
                     continue;
                 };
@@ -651,14 +734,14 @@ pub fn evaluate_seed(
                         angle = angle_deg(*f_hat, f_true);
                     }
                 }
-                let plot = !unseen && (t.speed_m_s - PLOT_SPEED_M_S).abs() < 1e-9;
+                let plot = set == TrialSet::Protocol && (t.speed_m_s - PLOT_SPEED_M_S).abs() < 1e-9;
                 evals[c].push(Evaluation {
                     outcome: TrialOutcome {
                         trial: t.file.clone(),
                         level: t.f_ref_n,
                         detected: at.is_some(),
                     },
-                    unseen,
+                    set,
                     latency_secs: match (at, t.onset_secs) {
                         (Some(a), Some(o)) => Some(a - o),
                         _ => None,
@@ -676,9 +759,30 @@ pub fn evaluate_seed(
         };
         (one(&held[c].0), one(&held[c].1))
     };
+    let payload_fa = |c: usize| -> Vec<(f64, f64)> {
+        payload_masses(ds)
+            .into_iter()
+            .map(|kg| {
+                let runs: Vec<ScoreSeries> = payload_held[c]
+                    .iter()
+                    .filter(|(k, _)| *k == kg)
+                    .map(|(_, s)| s.clone())
+                    .collect();
+                let fa = false_alarm_fraction_where(
+                    &runs,
+                    1.0,
+                    confirm.k,
+                    confirm.skip_secs,
+                    &|_, _| true,
+                );
+                (kg, fa)
+            })
+            .collect()
+    };
     SeedEval {
         gammas,
         fa_t: [fa(0), fa(1)],
+        payload_fa_t: [payload_fa(0), payload_fa(1)],
         evals,
     }
 }
@@ -703,20 +807,20 @@ pub fn summarise(
         let evals: Vec<&Evaluation> = per_seed.iter().flat_map(|s| &s.evals[c]).collect();
         let main: Vec<TrialOutcome> = evals
             .iter()
-            .filter(|e| !e.unseen)
+            .filter(|e| e.set == TrialSet::Protocol)
             .map(|e| e.outcome.clone())
             .collect();
         let rates = detection_rates(&main);
         let detected: Vec<&&Evaluation> = evals
             .iter()
-            .filter(|e| !e.unseen && e.outcome.detected)
+            .filter(|e| e.set == TrialSet::Protocol && e.outcome.detected)
             .collect();
         let vals = |f: &dyn Fn(&Evaluation) -> Option<f64>| -> Vec<f64> {
             detected.iter().filter_map(|e| f(e)).collect()
         };
         let unseen: Vec<TrialOutcome> = evals
             .iter()
-            .filter(|e| e.unseen)
+            .filter(|e| e.set == TrialSet::UnseenSpeed)
             .map(|e| e.outcome.clone())
             .collect();
         let ground_truth = GroundTruthResult {
@@ -726,6 +830,30 @@ pub fn summarise(
             unseen_speed_recall: (!unseen.is_empty())
                 .then(|| recall_with_ci(&unseen, BOOTSTRAP_RESAMPLES, 0.95, BOOTSTRAP_SEED)),
             unseen_speed_m_s: ds.unseen.first().map(|t| t.speed_m_s),
+            payload: payload_masses(ds)
+                .into_iter()
+                .map(|kg| {
+                    let outcomes: Vec<TrialOutcome> = evals
+                        .iter()
+                        .filter(|e| e.set == TrialSet::Payload(kg))
+                        .map(|e| e.outcome.clone())
+                        .collect();
+                    let fa: Vec<f64> = per_seed
+                        .iter()
+                        .flat_map(|s| &s.payload_fa_t[c])
+                        .filter(|(k, _)| *k == kg)
+                        .map(|(_, f)| *f)
+                        .collect();
+                    PayloadResult {
+                        payload_kg: kg,
+                        recall: (!outcomes.is_empty()).then(|| {
+                            recall_with_ci(&outcomes, BOOTSTRAP_RESAMPLES, 0.95, BOOTSTRAP_SEED)
+                        }),
+                        fa_t_task: (!fa.is_empty())
+                            .then(|| fa.iter().sum::<f64>() / fa.len() as f64),
+                    }
+                })
+                .collect(),
         };
         let n = per_seed.len().max(1) as f64;
         calibrations.push(CalibrationResult {

@@ -241,6 +241,54 @@ pub fn render(r: &Results) -> String {
     }
     let _ = writeln!(s);
 
+    let payloads: Vec<f64> = r
+        .methods
+        .iter()
+        .flat_map(|m| &m.calibrations)
+        .flat_map(|c| c.ground_truth.payload.iter().map(|p| p.payload_kg))
+        .fold(Vec::new(), |mut v, kg| {
+            if !v.contains(&kg) {
+                v.push(kg);
+            }
+            v
+        });
+    if !payloads.is_empty() {
+        let _ = writeln!(s, "### Payload change\n");
+        let _ = writeln!(
+            s,
+            "A payload in the gripper that no model was trained or calibrated with, and that the \
+             controller's gravity compensation does not know: contact trials at 0.04 m/s (recall, \
+             seed evaluations grouped per trial) and their task-matched contact-free twins \
+             (FA_t), with the thresholds calibrated as above.\n"
+        );
+        let _ = writeln!(
+            s,
+            "| method | calibration | payload (g) | recall (%) | 95 % CI (%) | task FA_t (%) |\n\
+             |---|---|---:|---:|---:|---:|"
+        );
+        for m in &r.methods {
+            for c in &m.calibrations {
+                for p in &c.ground_truth.payload {
+                    let (rec, ci) = match &p.recall {
+                        Some(u) => (pct1(u.recall), format!("{}–{}", pct1(u.lo), pct1(u.hi))),
+                        None => ("–".into(), "–".into()),
+                    };
+                    let _ = writeln!(
+                        s,
+                        "| {} | {} | {:.0} | {} | {} | {} |",
+                        m.label,
+                        c.name,
+                        p.payload_kg * 1000.0,
+                        rec,
+                        ci,
+                        p.fa_t_task.map_or_else(|| "–".to_owned(), pct2)
+                    );
+                }
+            }
+        }
+        let _ = writeln!(s);
+    }
+
     let _ = writeln!(s, "## Thresholds\n");
     let _ = writeln!(
         s,

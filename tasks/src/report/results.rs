@@ -186,6 +186,20 @@ pub struct GroundTruthResult {
     pub unseen_speed_recall: Option<RecallCi>,
     /// That speed, m/s.
     pub unseen_speed_m_s: Option<f64>,
+    /// Under a payload change, per payload (empty when none were recorded).
+    #[serde(default)]
+    pub payload: Vec<PayloadResult>,
+}
+
+/// Detection with a payload in the gripper that no model was trained or calibrated with.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct PayloadResult {
+    /// The payload, kg.
+    pub payload_kg: f64,
+    /// Recall over its contact trials (seed evaluations grouped per trial).
+    pub recall: Option<RecallCi>,
+    /// FA_t over its task-matched contact-free runs (fraction), mean over seeds.
+    pub fa_t_task: Option<f64>,
 }
 
 /// The results of one calibration (task-matched or combined) of a method.

@@ -164,6 +164,35 @@ fn check_report(out: &Path) -> Value {
             let evals = f(&r["evaluations"]);
             assert!((detected_evals / evals - f(&r["recall"])).abs() < 1e-9);
         }
+        // The payload-change table: one row per calibration and payload, as in results.json.
+        let payload = section(&report, "### Payload change");
+        for c in m["calibrations"].as_array().unwrap() {
+            let name = c["name"].as_str().unwrap();
+            let rows = c["ground_truth"]["payload"].as_array().unwrap();
+            assert_eq!(rows.len(), 1, "the miniature records one payload");
+            for p in rows {
+                let grams = format!("{:.0}", f(&p["payload_kg"]) * 1000.0);
+                let cells = row(payload, &[label, name, &grams]);
+                let r = &p["recall"];
+                assert_eq!(
+                    cells[0],
+                    pct1(f(&r["recall"])),
+                    "{label} {name} payload recall"
+                );
+                assert_eq!(
+                    cells[1],
+                    format!("{}–{}", pct1(f(&r["lo"])), pct1(f(&r["hi"]))),
+                    "{label} {name} payload CI"
+                );
+                assert_eq!(
+                    cells[2],
+                    pct2(f(&p["fa_t_task"])),
+                    "{label} {name} payload FA_t"
+                );
+                // Five trials, one per stack, each evaluated once (one seed).
+                assert_eq!(f(&r["evaluations"]), 5.0);
+            }
+        }
         // The plot exists and is a PNG.
         let plot = m["plot"].as_str().unwrap();
         assert!(report.contains(&format!("]({plot})")));
@@ -175,6 +204,10 @@ fn check_report(out: &Path) -> Value {
     let cells = row(data, &["contact", "contact"]);
     assert_eq!(cells[0], "5");
     assert!(cells[3].starts_with("evaluation only"));
+    let cells = row(data, &["extra", "contact with a 50 g payload"]);
+    assert_eq!(cells[0], "5");
+    let cells = row(data, &["extra", "task-matched with a 50 g payload"]);
+    assert_eq!(cells[0], "1");
     results
 }
 

@@ -81,6 +81,33 @@ fn example_log_imports_with_units_and_signs() {
     let want: Vec<bool> = (0..12).map(|k| (6..=8).contains(&k)).collect();
     assert_eq!(labels, want);
     assert!(rec.urdf_text.unwrap().contains("joint6"));
+
+    // Without the q_cmd columns the position command is the measured position, not 0 rad; an
+    // absent q̇_cmd is 0.
+    let map = std::fs::read_to_string(root().join("examples/import/arm_map.toml")).unwrap();
+    let cut: String = map
+        .lines()
+        .filter(|l| !l.starts_with("q_cmd") && !l.starts_with("qd_cmd"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let cut = cut.replace(
+        "[columns]\n",
+        "[columns]\nqd_cmd = [\"dq1_cmd\", \"dq2_cmd\", \"dq3_cmd\", \"dq4_cmd\", \"dq5_cmd\", \"dq6_cmd\"]\n",
+    );
+    let map_path = dir.path().join("no_q_cmd.toml");
+    std::fs::write(&map_path, cut).unwrap();
+    let out2 = dir.path().join("no_q_cmd.mcap");
+    let o = import(
+        map_path.to_str().unwrap(),
+        &["examples/import/arm_log.csv"],
+        &out2,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let rec2 = read_recording(&out2).unwrap();
+    for s in &rec2.samples {
+        assert_eq!(s.command.q_rad, s.state.q_rad);
+    }
+    assert!((rec2.samples[1].command.qd_rad_s[0] - 30.7831 * deg).abs() < 1e-12);
 }
 
 #[test]

@@ -147,5 +147,6 @@ mod demo_place;
 mod detect_cli;
 mod import_csv;
 mod log_info;
+mod logs_benchmark;
 mod shipped_models;
 mod sim_to_detector;

@@ -1,0 +1,500 @@
+//! `copre benchmark --logs DIR`: the benchmark's training, calibration and evaluation on logs
+//! of any arm (imported with `copre import csv`, or simulated), driven by a user manifest, with
+//! contact-label metrics.
+//!
+//! `DIR/manifest.json` gives each recording a role (`train`, `validation`, `calibration`,
+//! `heldout_task`, `heldout_broad`, `contact`) and optionally a `kind` (a motion set): the
+//! detector's manifest format. Each method of the profile is trained per seed on the training
+//! runs (checkpoints chosen on the validation runs), its threshold calibrated on the calibration
+//! runs with `--rule` (per kind under an FA_t budget), and then evaluated:
+//! - on the `contact` logs, per labelled event (a stretch of `/ground_truth/contact_label` = 1):
+//!   detected when a contact is confirmed within `[onset, end + grace]` with the counter
+//!   restarting at the onset; event recall with a 95 % bootstrap CI over events (seed
+//!   evaluations grouped per event), latency from the label onset, FA_t over the label-free time;
+//! - on the held-out runs: FA_t over the whole run.
+//!
+//! Nothing is tuned on the contact logs: they are read only to evaluate.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use copre_detector::calibrate::{CalibrationRule, ScoreSeries};
+use copre_detector::dataset::{MANIFEST_FILE, Manifest, Role, RunData};
+use copre_detector::evaluate_run;
+use copre_detector::metrics::{RecallCi, TrialOutcome, recall_with_ci};
+use copre_robot::recording::read_ground_truth;
+use serde::{Deserialize, Serialize};
+
+use crate::cmd_benchmark::{BenchProfile, methods, this_command};
+use crate::cmd_eval::{LabelRule, evaluate_labelled};
+use crate::report::harness::{BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, train_on};
+use crate::report::markdown::{pct1, pct2};
+use crate::report::results::{DataRow, Summary, TrainInfo};
+use crate::usage;
+
+/// The `format` of the results.json this writes.
+pub const LOG_RESULTS_FORMAT: &str = "copre-log-benchmark-results";
+
+/// Settings of a log benchmark.
+#[derive(Clone, Debug)]
+pub struct LogBenchSettings {
+    /// Epoch budget and methods.
+    pub profile: BenchProfile,
+    /// Model seeds.
+    pub seeds: Vec<u64>,
+    /// The calibration rule.
+    pub rule: CalibrationRule,
+    /// Grace after an event's end, s.
+    pub grace_secs: f64,
+    /// Label stretches closer than this are one event, s.
+    pub merge_secs: f64,
+}
+
+/// One method's results.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct LogMethodResult {
+    /// Method key.
+    pub name: String,
+    /// Label in the report.
+    pub label: String,
+    /// γ per seed.
+    pub gammas: Vec<(u64, f64)>,
+    /// Training per seed (empty for the model-based methods).
+    pub training: Vec<TrainInfo>,
+    /// Labelled events in the contact logs (per seed evaluation: events × seeds).
+    pub event_evaluations: usize,
+    /// Event recall and its CI.
+    pub event_recall: RecallCi,
+    /// Latency from the label onset over detected events, ms.
+    pub latency_ms: Summary,
+    /// Confirmed-alarm fraction of the contact logs' label-free time, mean over seeds.
+    pub fa_t_label_free: f64,
+    /// Label-free time of the contact logs, s (per seed).
+    pub label_free_secs: f64,
+    /// Confirmed-alarm fraction of the held-out runs, mean over seeds (`None` without any).
+    pub fa_t_heldout: Option<f64>,
+    /// Monitored time of the held-out runs, s (per seed).
+    pub heldout_secs: f64,
+}
+
+/// Everything a log benchmark writes to results.json.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct LogResults {
+    /// [`LOG_RESULTS_FORMAT`].
+    pub format: String,
+    /// The command that produced it.
+    pub command: String,
+    /// The data folder.
+    pub data_dir: String,
+    /// The recordings' robot name.
+    pub robot: String,
+    /// Profile (epoch budget and methods).
+    pub profile: String,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// The calibration rule.
+    pub rule: String,
+    /// K of the confirmation rule.
+    pub k: usize,
+    /// Grace after each event, s.
+    pub grace_secs: f64,
+    /// Merge distance of label stretches, s.
+    pub merge_secs: f64,
+    /// Files per role and kind.
+    pub data: Vec<DataRow>,
+    /// Per method.
+    pub methods: Vec<LogMethodResult>,
+    /// Wall-clock time, s.
+    pub total_secs: f64,
+}
+
+/// The runs of a log folder by role.
+struct LogData {
+    train: Vec<RunData>,
+    validation: Vec<RunData>,
+    calibration: Vec<RunData>,
+    heldout: Vec<RunData>,
+    contact: Vec<(RunData, Vec<(f64, bool)>)>,
+}
+
+fn role_name(r: Role) -> &'static str {
+    match r {
+        Role::Train => "train",
+        Role::Validation => "validation",
+        Role::Calibration => "calibration",
+        Role::HeldoutTask => "heldout_task",
+        Role::HeldoutBroad => "heldout_broad",
+        Role::Crossfit => "crossfit",
+        Role::Contact => "contact",
+    }
+}
+
+fn read_logs(dir: &Path) -> anyhow::Result<(LogData, Vec<DataRow>)> {
+    let mpath = dir.join(MANIFEST_FILE);
+    if !mpath.is_file() {
+        return Err(usage(anyhow::anyhow!(
+            "{}: not found; --logs needs a manifest giving each recording a role (train, \
+             validation, calibration, heldout_task, heldout_broad, contact), see the README",
+            mpath.display()
+        )));
+    }
+    let manifest = Manifest::read(&mpath).map_err(usage)?;
+    let mut d = LogData {
+        train: Vec::new(),
+        validation: Vec::new(),
+        calibration: Vec::new(),
+        heldout: Vec::new(),
+        contact: Vec::new(),
+    };
+    let mut rows: BTreeMap<(String, String), DataRow> = BTreeMap::new();
+    let mut joints: Option<(PathBuf, Vec<String>)> = None;
+    for e in &manifest.files {
+        if e.role == Role::Crossfit {
+            continue;
+        }
+        let run = RunData::read(&e.path, e.kind.clone()).map_err(usage)?;
+        if let Some(note) = run.timing_note() {
+            eprintln!("warning: {note}");
+        }
+        match &joints {
+            None => joints = Some((run.path.clone(), run.meta.joint_names.clone())),
+            Some((first, names)) if *names != run.meta.joint_names => {
+                return Err(usage(anyhow::anyhow!(
+                    "{}: joints {:?}, but {} has {:?}; one arm per folder",
+                    run.path.display(),
+                    run.meta.joint_names,
+                    first.display(),
+                    names
+                )));
+            }
+            Some(_) => {}
+        }
+        let used_for = match e.role {
+            Role::Train => "training",
+            Role::Validation => "checkpoint selection",
+            Role::Calibration => "threshold calibration",
+            Role::HeldoutTask | Role::HeldoutBroad => "held-out FA_t",
+            Role::Contact => "evaluation only (event recall, latency, label-free FA_t)",
+            Role::Crossfit => "",
+        };
+        let kind = e.kind.clone().unwrap_or_else(|| "–".to_owned());
+        let row = rows
+            .entry((role_name(e.role).to_owned(), kind.clone()))
+            .or_insert_with(|| DataRow {
+                role: role_name(e.role).to_owned(),
+                kind,
+                files: 0,
+                samples: 0,
+                secs: 0.0,
+                used_for: used_for.to_owned(),
+            });
+        row.files += 1;
+        row.samples += run.samples.len();
+        row.secs += match (run.samples.first(), run.samples.last()) {
+            (Some(a), Some(b)) => b.state.t_secs - a.state.t_secs,
+            _ => 0.0,
+        };
+        match e.role {
+            Role::Train => d.train.push(run),
+            Role::Validation => d.validation.push(run),
+            Role::Calibration => d.calibration.push(run),
+            Role::HeldoutTask | Role::HeldoutBroad => d.heldout.push(run),
+            Role::Contact => {
+                let gt = read_ground_truth(&e.path).map_err(usage)?;
+                if gt.contact_label.is_empty() {
+                    return Err(usage(anyhow::anyhow!(
+                        "{}: role contact, but no /ground_truth/contact_label channel (give \
+                         `copre import csv` a contact column)",
+                        e.path.display()
+                    )));
+                }
+                d.contact.push((run, gt.contact_label));
+            }
+            Role::Crossfit => {}
+        }
+    }
+    for (role, n) in [
+        ("train", d.train.len()),
+        ("validation", d.validation.len()),
+        ("calibration", d.calibration.len()),
+        ("contact", d.contact.len()),
+    ] {
+        if n == 0 {
+            return Err(usage(anyhow::anyhow!(
+                "{}: no recording with role `{role}`; --logs needs train, validation, \
+                 calibration and contact recordings",
+                mpath.display()
+            )));
+        }
+    }
+    Ok((d, rows.into_values().collect()))
+}
+
+fn series_of(outs: &[copre_detector::stream::DetectorOutput]) -> ScoreSeries {
+    ScoreSeries {
+        t_secs: outs.iter().map(|o| o.t_secs).collect(),
+        score: outs.iter().map(|o| o.score).collect(),
+    }
+}
+
+/// Runs the benchmark on the log folder `dir` into `out`.
+///
+/// # Errors
+/// Usage errors for a bad folder or manifest; training and scoring errors.
+pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitCode> {
+    let start = Instant::now();
+    if !(s.grace_secs >= 0.0 && s.merge_secs >= 0.0) {
+        return Err(usage(anyhow::anyhow!(
+            "--grace-secs and --merge-secs must be ≥ 0"
+        )));
+    }
+    let (d, data) = read_logs(dir)?;
+    let chain = crate::cmd_detect::chain_of(&d.train[0], None, None)?;
+    eprintln!(
+        "logs: {} training, {} validation, {} calibration, {} held-out, {} contact recordings \
+         of `{}`",
+        d.train.len(),
+        d.validation.len(),
+        d.calibration.len(),
+        d.heldout.len(),
+        d.contact.len(),
+        d.train[0].meta.robot
+    );
+    let budget = s.profile.budget();
+    let variants = methods(s.profile);
+    let mut results = Vec::new();
+    let mut k_rule = 3;
+    for (vi, v) in variants.iter().enumerate() {
+        let seeds: Vec<u64> = if v.model.method.is_seeded() {
+            s.seeds.clone()
+        } else {
+            s.seeds.iter().take(1).copied().collect()
+        };
+        let mut r = LogMethodResult {
+            name: v.name.clone(),
+            label: v.label.clone(),
+            gammas: Vec::new(),
+            training: Vec::new(),
+            event_evaluations: 0,
+            event_recall: recall_with_ci(&[], 1, 0.95, BOOTSTRAP_SEED),
+            latency_ms: Summary::default(),
+            fa_t_label_free: 0.0,
+            label_free_secs: 0.0,
+            fa_t_heldout: None,
+            heldout_secs: 0.0,
+        };
+        let (mut outcomes, mut latencies) = (Vec::new(), Vec::new());
+        let (mut fa_free, mut fa_held) = (Vec::new(), Vec::new());
+        for (si, &seed) in seeds.iter().enumerate() {
+            let step = format!(
+                "[{}/{}] {} seed {seed} ({}/{})",
+                vi + 1,
+                variants.len(),
+                v.label,
+                si + 1,
+                seeds.len()
+            );
+            let mut trained = train_on(
+                &d.train,
+                &d.validation,
+                &chain,
+                &v.model,
+                seed,
+                budget,
+                &step,
+            )?;
+            if v.model.method.is_seeded() {
+                r.training.push(trained.info.clone());
+            }
+            let artifact = &mut trained.artifact;
+            let mut sets: Vec<(String, Vec<&RunData>)> = Vec::new();
+            for run in &d.calibration {
+                let name = run.kind.clone().unwrap_or_else(|| "all".to_owned());
+                match sets.iter_mut().find(|(n, _)| *n == name) {
+                    Some((_, runs)) => runs.push(run),
+                    None => sets.push((name, vec![run])),
+                }
+            }
+            let gamma = artifact
+                .calibrate(&chain, &sets, s.rule)
+                .with_context(|| format!("calibrating {} (seed {seed})", v.label))?
+                .gamma;
+            r.gammas.push((seed, gamma));
+            let confirm = artifact.config.confirm;
+            k_rule = confirm.k;
+            let rule = LabelRule {
+                gamma,
+                k: confirm.k,
+                skip_secs: confirm.skip_secs,
+                grace_secs: s.grace_secs,
+                merge_secs: s.merge_secs,
+            };
+            let (mut alarm, mut free) = (0.0, 0.0);
+            for (run, labels) in &d.contact {
+                let outs = evaluate_run(artifact, &chain, &run.samples)
+                    .with_context(|| format!("scoring {}", run.path.display()))?;
+                let lab = evaluate_labelled(&series_of(&outs), labels, rule);
+                for (i, (e, at)) in lab.events.iter().zip(&lab.detected_at).enumerate() {
+                    outcomes.push(TrialOutcome {
+                        trial: format!("{}#{i}", run.path.display()),
+                        level: 0.0,
+                        detected: at.is_some(),
+                    });
+                    latencies.extend(at.map(|t| (t - e.start_secs) * 1e3));
+                }
+                alarm += lab.fa_t * lab.label_free_secs;
+                free += lab.label_free_secs;
+            }
+            r.label_free_secs = free;
+            fa_free.push(if free > 0.0 { alarm / free } else { 0.0 });
+            let (mut alarm, mut monitored) = (0.0, 0.0);
+            for run in &d.heldout {
+                let outs = evaluate_run(artifact, &chain, &run.samples)
+                    .with_context(|| format!("scoring {}", run.path.display()))?;
+                let lab = evaluate_labelled(&series_of(&outs), &[], rule);
+                alarm += lab.fa_t * lab.label_free_secs;
+                monitored += lab.label_free_secs;
+            }
+            r.heldout_secs = monitored;
+            if monitored > 0.0 {
+                fa_held.push(alarm / monitored);
+            }
+            eprintln!("{step}: γ {gamma:.4}, evaluated");
+        }
+        r.event_evaluations = outcomes.len();
+        r.event_recall = recall_with_ci(&outcomes, BOOTSTRAP_RESAMPLES, 0.95, BOOTSTRAP_SEED);
+        r.latency_ms = Summary::of(&latencies);
+        r.fa_t_label_free = fa_free.iter().sum::<f64>() / fa_free.len().max(1) as f64;
+        r.fa_t_heldout =
+            (!fa_held.is_empty()).then(|| fa_held.iter().sum::<f64>() / fa_held.len() as f64);
+        results.push(r);
+    }
+    let res = LogResults {
+        format: LOG_RESULTS_FORMAT.to_owned(),
+        command: this_command(),
+        data_dir: dir.display().to_string(),
+        robot: d.train[0].meta.robot.clone(),
+        profile: s.profile.name().to_owned(),
+        seeds: s.seeds.clone(),
+        rule: s.rule.to_string(),
+        k: k_rule,
+        grace_secs: s.grace_secs,
+        merge_secs: s.merge_secs,
+        data,
+        methods: results,
+        total_secs: start.elapsed().as_secs_f64(),
+    };
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let json = serde_json::to_string_pretty(&res).context("serialising results.json")?;
+    crate::report::write_atomically(&out.join("results.json"), &(json + "\n"))?;
+    crate::report::write_atomically(&out.join("report.md"), &render(&res))?;
+    for m in &res.methods {
+        println!(
+            "{:<24} event recall {:>5} % [{}–{}] over {} event evaluations, FA_t label-free {} % \
+             held-out {} %",
+            m.label,
+            pct1(m.event_recall.recall),
+            pct1(m.event_recall.lo),
+            pct1(m.event_recall.hi),
+            m.event_evaluations,
+            pct2(m.fa_t_label_free),
+            m.fa_t_heldout.map_or_else(|| "–".to_owned(), pct2)
+        );
+    }
+    println!(
+        "wrote {} and {} in {:.1} s",
+        out.join("report.md").display(),
+        out.join("results.json").display(),
+        res.total_secs
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn opt0(v: Option<f64>) -> String {
+    v.map_or_else(|| "–".to_owned(), |x| format!("{x:.0}"))
+}
+
+/// report.md of a log benchmark.
+pub fn render(r: &LogResults) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# copre benchmark on logs: {}\n", r.robot);
+    let _ = writeln!(s, "## Commands\n\n```\n{}\n```\n", r.command);
+    let _ = writeln!(
+        s,
+        "## Data and what it was used for\n\nFolder `{}`. Nothing is tuned on the contact \
+         logs: thresholds come only from the calibration recordings.\n",
+        r.data_dir
+    );
+    let _ = writeln!(
+        s,
+        "| role | kind | files | samples | time (s) | used for |\n|---|---|---:|---:|---:|---|"
+    );
+    for d in &r.data {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {:.1} | {} |",
+            d.role, d.kind, d.files, d.samples, d.secs, d.used_for
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n## Settings\n\nProfile {}, seeds {:?}, calibration rule {} (per kind), K = {}. An \
+         event is a stretch of contact label (stretches closer than {} s merged); it is detected \
+         when a contact is confirmed from its onset to {} s after its end, the confirmation \
+         counter restarting at the onset. FA_t: confirmed-alarm fraction of the label-free time \
+         (outside each event and its grace, after each log's unmonitored start).\n",
+        r.profile, r.seeds, r.rule, r.k, r.merge_secs, r.grace_secs
+    );
+    let _ = writeln!(s, "## Results\n");
+    let _ = writeln!(
+        s,
+        "| method | mean γ | event evaluations | event recall (%) | 95 % CI (%) | latency median (ms) | 10–90 % (ms) | FA_t label-free (%) | FA_t held-out (%) |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for m in &r.methods {
+        let mean_gamma =
+            m.gammas.iter().map(|(_, g)| g).sum::<f64>() / m.gammas.len().max(1) as f64;
+        let _ = writeln!(
+            s,
+            "| {} | {:.4} | {} | {} | {}–{} | {} | {}–{} | {} | {} |",
+            m.label,
+            mean_gamma,
+            m.event_evaluations,
+            pct1(m.event_recall.recall),
+            pct1(m.event_recall.lo),
+            pct1(m.event_recall.hi),
+            opt0(m.latency_ms.median),
+            opt0(m.latency_ms.p10),
+            opt0(m.latency_ms.p90),
+            pct2(m.fa_t_label_free),
+            m.fa_t_heldout.map_or_else(|| "–".to_owned(), pct2)
+        );
+    }
+    let _ = writeln!(s, "\n## Training\n");
+    let _ = writeln!(
+        s,
+        "| method | seed | γ | epochs | best epoch | best validation loss | time (s) |\n|---|---:|---:|---:|---:|---:|---:|"
+    );
+    for m in &r.methods {
+        for (i, (seed, g)) in m.gammas.iter().enumerate() {
+            match m.training.get(i) {
+                Some(t) => {
+                    let _ = writeln!(
+                        s,
+                        "| {} | {seed} | {g:.4} | {} | {} | {:.5} | {:.1} |",
+                        m.label, t.epochs, t.best_epoch, t.best_val_loss, t.secs
+                    );
+                }
+                None => {
+                    let _ = writeln!(s, "| {} | {seed} | {g:.4} | – | – | – | – |", m.label);
+                }
+            }
+        }
+    }
+    let _ = writeln!(s, "\nTotal time {:.1} s.", r.total_secs);
+    s
+}
