@@ -19,6 +19,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::ik::IkSolver;
 use crate::motion::{CartesianPath, TimeScaling};
+use crate::realism::BroadEnvelope;
 use crate::rng::{Stream, stream_rng};
 use crate::sim_arm::lowest_link_z_m;
 use crate::workcell::Workcell;
@@ -91,6 +92,7 @@ pub fn broad_path(
     q_start: &[f64],
     duration_secs: f64,
     motion_seed: u64,
+    envelope: &BroadEnvelope,
 ) -> Result<CartesianPath> {
     let mut rng = stream_rng(motion_seed, Stream::Motion);
     let ee = EeShape::of(cell.robot);
@@ -116,8 +118,11 @@ pub fn broad_path(
             };
             let dist = (target.translation.vector - current.translation.vector).norm();
             let angle = (target.rotation * current.rotation.inverse()).angle();
-            let speed = (rng.random_range(0.03f64.ln()..=0.15f64.ln())).exp();
-            let secs = (dist / speed).max(angle / 0.8).max(0.4);
+            let speed =
+                (rng.random_range(envelope.min_speed_m_s.ln()..=envelope.max_speed_m_s.ln())).exp();
+            let secs = (dist / speed)
+                .max(angle / envelope.max_rotation_rad_s)
+                .max(0.4);
             if let Some(q_end) = checker.segment(&current, &target, secs, &q) {
                 accepted = Some((target, secs, q_end));
                 break;

@@ -68,6 +68,7 @@ pub mod motor;
 pub mod plant;
 pub mod protocol;
 pub mod readout;
+pub mod realism;
 pub mod rng;
 mod robot_kind;
 mod scene;

@@ -42,6 +42,7 @@ use std::path::{Path, PathBuf};
 use copre_robot::recording::{RecordingMeta, RecordingWriter};
 use serde::{Deserialize, Serialize};
 
+use crate::realism::Realism;
 use crate::rng::derive_seed;
 use crate::trial::{TrialKind, TrialReport, TrialSpec, run_trial};
 use crate::workcell::PUSH_SPEEDS_M_S;
@@ -236,6 +237,9 @@ pub struct Manifest {
     pub files: Vec<ManifestEntry>,
     /// G1 cross-fitting folds (empty for the ARX).
     pub folds: Vec<Fold>,
+    /// Realism settings other than the defaults (absent: the defaults).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub realism: Option<Realism>,
 }
 
 impl Manifest {
@@ -533,6 +537,8 @@ pub struct RecordConfig {
     pub producer: String,
     /// 0: the runs of [`plan`]; otherwise fresh runs (see [`plan_with_runs_seed`]).
     pub runs_seed: u64,
+    /// The readout noise and broad-motion envelope (default: the simulator's assumptions).
+    pub realism: Realism,
 }
 
 /// `x` rounded to 1e-9 of its unit, so that the manifest's numbers read back bit for bit.
@@ -573,6 +579,7 @@ fn record_one(
     };
     let mut spec = TrialSpec::new(robot, kind, config.seed, run.run_seed);
     spec.scene = config.scene.clone();
+    spec.realism = config.realism;
     let period = crate::SimArmConfig::new(robot, 0, 0, Vec::new()).user_period_secs;
     let mut extra = BTreeMap::new();
     extra.insert("role".to_string(), role_name(run.role));
@@ -634,6 +641,7 @@ pub fn record(
     dir: &Path,
     progress: &(dyn Fn(&ManifestEntry) + Sync),
 ) -> Result<Manifest> {
+    config.realism.validate()?;
     prepare_output_dir(dir)?;
     let robot = config.robot;
     let stacks = paper_stacks(config.scene.gravity_m_s2, config.scene.table_friction)?;
@@ -701,6 +709,7 @@ pub fn record(
             .collect(),
         folds: folds_of(robot, &files),
         files,
+        realism: (!config.realism.is_default()).then_some(config.realism),
     };
     write_manifest(dir, &manifest)?;
     Ok(manifest)

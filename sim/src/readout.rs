@@ -47,6 +47,14 @@ pub struct ReadoutConfig {
 }
 
 impl ReadoutConfig {
+    /// This configuration with its noise σ multiplied by `scale`.
+    pub fn with_noise_scale(self, scale: f64) -> Self {
+        Self {
+            noise_sigma: self.noise_sigma * scale,
+            ..self
+        }
+    }
+
     /// The ARX default: ±10 % gain, σ = 0.02 field units, ±0.05 field units of per-run offset.
     pub const ARX: Self = Self {
         gain_spread: 0.10,

@@ -191,6 +191,8 @@ pub struct SimArmConfig {
     pub skip_margin_m: f64,
     /// A payload the models do not know about (`None`: the gripper as modelled).
     pub payload: Option<TipPayload>,
+    /// Multiplies the readout's current-noise σ (1: the defaults).
+    pub noise_scale: f64,
 }
 
 impl SimArmConfig {
@@ -213,6 +215,7 @@ impl SimArmConfig {
             sway: robot == RobotKind::G1,
             skip_margin_m: 0.01,
             payload: None,
+            noise_scale: 1.0,
         }
     }
 }
@@ -356,7 +359,13 @@ impl SimArm {
         plant.set_presliding_state(&presliding);
         let mut controller = match robot {
             RobotKind::Arx => {
-                let readout = ArxReadout::l5(config.instance_seed).with_noise_seed(config.run_seed);
+                let readout = ArxReadout::new(
+                    &ArxReadout::L5_MOTORS,
+                    &ArxReadout::L5_MOTOR_IDS,
+                    &ReadoutConfig::ARX.with_noise_scale(config.noise_scale),
+                    config.instance_seed,
+                )?
+                .with_noise_seed(config.run_seed);
                 Controller::Arx(Box::new(ArxController::new(
                     config.sdk.clone(),
                     readout,
@@ -365,8 +374,12 @@ impl SimArm {
                 )?))
             }
             RobotKind::G1 => {
-                let readout = G1Readout::new(n, &ReadoutConfig::G1, config.instance_seed)?
-                    .with_noise_seed(config.run_seed);
+                let readout = G1Readout::new(
+                    n,
+                    &ReadoutConfig::G1.with_noise_scale(config.noise_scale),
+                    config.instance_seed,
+                )?
+                .with_noise_seed(config.run_seed);
                 let mut c = G1Controller::new(readout, nominal.clone(), &config.q0_rad)?;
                 let (kp, kd) = G1Controller::DEPLOY_GAINS;
                 c.command(&JointCommand::hold(

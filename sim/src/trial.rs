@@ -24,6 +24,7 @@ use serde_json::json;
 use crate::broad::broad_path;
 use crate::ik::{IkConfig, IkSolver};
 use crate::motion::{CartesianPath, JointStreamer};
+use crate::realism::Realism;
 use crate::sdk::{ArxSdkConfig, SdkMode};
 use crate::workcell::Workcell;
 use crate::{BookStack, Error, Result, RobotKind, SceneConfig, SimArm, SimArmConfig, TipPayload};
@@ -75,6 +76,8 @@ pub struct TrialSpec {
     pub sdk: Option<ArxSdkConfig>,
     /// A payload in the gripper that the models do not know about.
     pub payload: Option<TipPayload>,
+    /// The readout noise and the broad motion's envelope.
+    pub realism: Realism,
 }
 
 impl TrialSpec {
@@ -88,6 +91,7 @@ impl TrialSpec {
             scene: SimArmConfig::new(robot, 0, 0, Vec::new()).scene,
             sdk: None,
             payload: None,
+            realism: Realism::DEFAULT,
         }
     }
 }
@@ -281,7 +285,15 @@ pub fn run_trial(
             if matches!(spec.kind, TrialKind::Broad { .. }) {
                 let q0 = start_configuration(&cell, &base_solver, &start)?;
                 let solver = base_solver.clone().with_posture(&q0);
-                p = broad_path(&cell, &solver, &start, &q0, *duration_secs, spec.run_seed)?;
+                p = broad_path(
+                    &cell,
+                    &solver,
+                    &start,
+                    &q0,
+                    *duration_secs,
+                    spec.run_seed,
+                    &spec.realism.broad,
+                )?;
             } else {
                 p.hold(*duration_secs);
             }
@@ -296,6 +308,7 @@ pub fn run_trial(
         config.sdk = sdk.clone();
     }
     config.payload = spec.payload;
+    config.noise_scale = spec.realism.noise_scale;
     let mut arm = SimArm::new(config)?;
     let stack_id = match &stack {
         Some(s) => Some(arm.add_object(&s.object(), &cell.stack_pose(s))?),

@@ -178,6 +178,9 @@ pub struct BenchmarkArgs {
     /// Model seeds, comma-separated (default: the profile's).
     #[arg(long, value_delimiter = ',')]
     pub seeds: Option<Vec<u64>>,
+    /// Only these of the profile's methods, comma-separated (copre, next, dynamics, momentum).
+    #[arg(long, value_delimiter = ',')]
+    pub methods: Option<Vec<String>>,
     /// Reuse this recording folder (a `copre sim record` output, or an earlier benchmark's
     /// `data/`) instead of recording into OUT/data.
     #[arg(long)]
@@ -230,6 +233,7 @@ fn record_protocol(
             profile.name()
         ),
         runs_seed: 0,
+        realism: copre_sim::realism::Realism::DEFAULT,
     };
     let total = copre_sim::protocol::plan(robot, profile, seed).len();
     let bar = indicatif::ProgressBar::new(total as u64);
@@ -743,9 +747,42 @@ pub fn methods(profile: BenchProfile) -> Vec<Variant> {
         .collect()
 }
 
+/// The profile's methods, or those of them named in `only`.
+///
+/// # Errors
+/// A usage error for a name that is not one of the profile's methods.
+pub fn chosen_methods(
+    profile: BenchProfile,
+    only: Option<&[String]>,
+) -> anyhow::Result<Vec<Variant>> {
+    let all = methods(profile);
+    let Some(only) = only else {
+        return Ok(all);
+    };
+    let names: Vec<&str> = all.iter().map(|v| v.name.as_str()).collect();
+    for n in only {
+        if !names.contains(&n.as_str()) {
+            return Err(usage(anyhow::anyhow!(
+                "--methods: `{n}` is not a method of the {} profile; expected some of {}",
+                profile.name(),
+                names.join(", ")
+            )));
+        }
+    }
+    Ok(all.into_iter().filter(|v| only.contains(&v.name)).collect())
+}
+
 /// The notes every report carries.
 pub fn standard_notes(ds: &Dataset) -> Vec<String> {
     let mut n = Vec::new();
+    if let Some(r) = &ds.manifest.realism {
+        n.push(format!(
+            "Recorded with realism settings other than the simulator's defaults: readout noise \
+             σ × {}, broad motion at {}–{} m/s and at most {} rad/s (defaults × 1, 0.03–0.15 \
+             m/s, 0.8 rad/s).",
+            r.noise_scale, r.broad.min_speed_m_s, r.broad.max_speed_m_s, r.broad.max_rotation_rad_s
+        ));
+    }
     if ds.payload.is_empty() && ds.payload_free.is_empty() {
         n.push(
             "No payload-change runs in this data folder (recorded by every benchmark profile)."
@@ -773,6 +810,7 @@ pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
         (_, Some(dir)) => {
             let settings = crate::logs_bench::LogBenchSettings {
                 profile: a.profile,
+                variants: chosen_methods(a.profile, a.methods.as_deref())?,
                 seeds,
                 rule: crate::cmd_detect::parse_rule(&a.rule)?,
                 grace_secs: a.grace_secs,
@@ -783,6 +821,7 @@ pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
         (Some(r), None) => r.into(),
         (None, None) => return Err(usage(anyhow::anyhow!("give --robot or --logs"))),
     };
+    let variants = chosen_methods(a.profile, a.methods.as_deref())?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let prep = prepare_data(
         robot,
@@ -804,7 +843,6 @@ pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
         ds.payload.len()
     );
     let budget = a.profile.budget();
-    let variants = methods(a.profile);
     let (methods, train_secs, evaluate_secs) =
         crate::report::harness::run_variants(ds, &variants, &seeds, budget)?;
     let mut results = Results {

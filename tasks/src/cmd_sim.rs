@@ -112,6 +112,16 @@ pub enum SimCommand {
         /// to test a model on that it never saw.
         #[arg(long, default_value_t = 0)]
         runs_seed: u64,
+        /// Multiplies the readout's current-noise σ (ARX 0.02 field units, G1 0.03 N·m; no
+        /// source gives it, so it is an option to sweep).
+        #[arg(long, default_value_t = 1.0)]
+        noise_scale: f64,
+        /// Fastest segment speed of the broad contact-free motion, m/s.
+        #[arg(long, default_value_t = copre_sim::realism::BroadEnvelope::DEFAULT.max_speed_m_s)]
+        broad_max_speed: f64,
+        /// Fastest tip rotation of the broad contact-free motion, rad/s.
+        #[arg(long, default_value_t = copre_sim::realism::BroadEnvelope::DEFAULT.max_rotation_rad_s)]
+        broad_max_rotation: f64,
     },
     /// For each stack of a recorded protocol, print the contact-induced joint-torque change
     /// against the contact-free variability of the torque around the nominal model's prediction.
@@ -146,7 +156,28 @@ pub fn run(cmd: SimCommand) -> anyhow::Result<ExitCode> {
             profile,
             jobs,
             runs_seed,
-        } => record_cmd(robot.into(), &out, seed, profile.into(), jobs, runs_seed),
+            noise_scale,
+            broad_max_speed,
+            broad_max_rotation,
+        } => {
+            let realism = copre_sim::realism::Realism {
+                noise_scale,
+                broad: copre_sim::realism::BroadEnvelope {
+                    max_speed_m_s: broad_max_speed,
+                    max_rotation_rad_s: broad_max_rotation,
+                    ..copre_sim::realism::BroadEnvelope::DEFAULT
+                },
+            };
+            record_cmd(
+                robot.into(),
+                &out,
+                seed,
+                profile.into(),
+                jobs,
+                runs_seed,
+                realism,
+            )
+        }
         SimCommand::Stats { dir } => stats_cmd(&dir),
     }
 }
@@ -165,7 +196,9 @@ fn record_cmd(
     profile: Profile,
     jobs: Option<usize>,
     runs_seed: u64,
+    realism: copre_sim::realism::Realism,
 ) -> anyhow::Result<ExitCode> {
+    realism.validate().map_err(crate::usage)?;
     let jobs = jobs.unwrap_or_else(default_jobs);
     if !(1..=64).contains(&jobs) {
         return Err(crate::usage(anyhow::anyhow!(
@@ -182,7 +215,7 @@ fn record_cmd(
         scene: SimArmConfig::new(robot, 0, 0, Vec::new()).scene,
         jobs,
         producer: format!(
-            "copre sim record {} --robot {} --seed {seed} --profile {}{}",
+            "copre sim record {} --robot {} --seed {seed} --profile {}{}{}",
             env!("CARGO_PKG_VERSION"),
             robot.name(),
             profile.name(),
@@ -190,9 +223,20 @@ fn record_cmd(
                 String::new()
             } else {
                 format!(" --runs-seed {runs_seed}")
+            },
+            if realism.is_default() {
+                String::new()
+            } else {
+                format!(
+                    " --noise-scale {} --broad-max-speed {} --broad-max-rotation {}",
+                    realism.noise_scale,
+                    realism.broad.max_speed_m_s,
+                    realism.broad.max_rotation_rad_s
+                )
             }
         ),
         runs_seed,
+        realism,
     };
     let start = Instant::now();
     let done = std::sync::atomic::AtomicUsize::new(0);
@@ -413,6 +457,7 @@ fn bench(
             jobs,
             producer: "copre sim bench".into(),
             runs_seed: 0,
+            realism: copre_sim::realism::Realism::DEFAULT,
         };
         let start = Instant::now();
         let m = record(&rc, &dir, &|_| {});
@@ -454,6 +499,9 @@ mod tests {
             profile: ProfileArg::Quick,
             jobs: Some(1),
             runs_seed: 0,
+            noise_scale: 1.0,
+            broad_max_speed: 0.15,
+            broad_max_rotation: 0.8,
         })));
         assert!(is_usage(run(SimCommand::Record {
             robot: RobotArg::G1,
@@ -462,7 +510,23 @@ mod tests {
             profile: ProfileArg::Quick,
             jobs: Some(0),
             runs_seed: 0,
+            noise_scale: 1.0,
+            broad_max_speed: 0.15,
+            broad_max_rotation: 0.8,
         })));
+        // A realism setting out of range, before anything is written.
+        assert!(is_usage(run(SimCommand::Record {
+            robot: RobotArg::Arx,
+            out: dir.path().join("y"),
+            seed: 1,
+            profile: ProfileArg::Quick,
+            jobs: Some(1),
+            runs_seed: 0,
+            noise_scale: 1.0,
+            broad_max_speed: 0.01,
+            broad_max_rotation: 0.8,
+        })));
+        assert!(!dir.path().join("y").exists());
         // A folder without a manifest has no statistics.
         assert!(is_usage(run(SimCommand::Stats {
             dir: dir.path().to_path_buf(),

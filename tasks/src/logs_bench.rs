@@ -29,7 +29,7 @@ use copre_detector::metrics::{RecallCi, TrialOutcome, recall_with_ci};
 use copre_robot::recording::read_ground_truth;
 use serde::{Deserialize, Serialize};
 
-use crate::cmd_benchmark::{BenchProfile, methods, this_command};
+use crate::cmd_benchmark::{BenchProfile, this_command};
 use crate::cmd_eval::{LabelRule, evaluate_labelled};
 use crate::report::harness::{BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, train_on};
 use crate::report::markdown::{pct1, pct2};
@@ -42,8 +42,10 @@ pub const LOG_RESULTS_FORMAT: &str = "copre-log-benchmark-results";
 /// Settings of a log benchmark.
 #[derive(Clone, Debug)]
 pub struct LogBenchSettings {
-    /// Epoch budget and methods.
+    /// Epoch budget.
     pub profile: BenchProfile,
+    /// The methods.
+    pub variants: Vec<crate::report::harness::Variant>,
     /// Model seeds.
     pub seeds: Vec<u64>,
     /// The calibration rule.
@@ -265,7 +267,7 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
         d.train[0].meta.robot
     );
     let budget = s.profile.budget();
-    let variants = methods(s.profile);
+    let variants = &s.variants;
     let mut results = Vec::new();
     let mut k_rule = 3;
     for (vi, v) in variants.iter().enumerate() {

@@ -19,6 +19,7 @@ fn config(robot: RobotKind, seed: u64, jobs: usize) -> RecordConfig {
         jobs,
         producer: "copre_sim integration test".into(),
         runs_seed: 0,
+        realism: copre_sim::realism::Realism::DEFAULT,
     }
 }
 
@@ -163,4 +164,115 @@ fn g1_manifest_lists_its_folds() {
             .iter()
             .all(|r| r.fold.is_none())
     );
+}
+
+/// Records one run of `spec` into `dir/name.mcap` and reads its samples back.
+#[allow(clippy::unwrap_used)]
+fn recorded(
+    spec: &copre_sim::trial::TrialSpec,
+    dir: &Path,
+    name: &str,
+) -> Vec<copre_robot::Sample> {
+    let nominal = copre_sim::sim_arm::nominal_chain(spec.robot).unwrap();
+    let meta = copre_robot::recording::RecordingMeta {
+        robot: nominal.robot_name().to_owned(),
+        joint_names: nominal.joint_names(),
+        sample_period_secs: 0.032,
+        producer: "realism test".into(),
+        extra: Default::default(),
+    };
+    let path = dir.join(format!("{name}.mcap"));
+    let mut w =
+        copre_robot::recording::RecordingWriter::create(&path, &meta, Some(nominal.urdf_text()))
+            .unwrap();
+    copre_sim::trial::run_trial(spec, Some(&mut w)).unwrap();
+    w.finish().unwrap();
+    read_recording(&path).unwrap().samples
+}
+
+/// The realism options do what they say: `noise_scale` 4 makes the reported torque's
+/// sample-to-sample spread at a held pose over 3× that of the default (measured 0.027 → 0.108
+/// N·m on joint 1; σ 0.02 field units is 2.3 LSB of the 12-bit torque field), a broad envelope
+/// capped at 0.05 m/s keeps the tip's 95th-percentile speed under half the default's (measured
+/// 0.059 against 0.221 m/s; the segments' speed profile peaks above their mean),
+/// and `record` writes non-default settings into the manifest and refuses invalid ones.
+#[test]
+fn realism_options_scale_the_noise_bound_the_broad_speed_and_are_recorded() {
+    use copre_sim::realism::{BroadEnvelope, Realism};
+    use copre_sim::trial::{TrialKind, TrialSpec};
+    let dir = tempfile::tempdir().unwrap();
+    let spread = |scale: f64| {
+        let mut spec = TrialSpec::new(
+            RobotKind::Arx,
+            TrialKind::Hold { duration_secs: 4.0 },
+            7,
+            11,
+        );
+        spec.realism.noise_scale = scale;
+        let s = recorded(&spec, dir.path(), &format!("hold_{scale}"));
+        let d: Vec<f64> = s
+            .windows(2)
+            .filter(|w| w[0].state.t_secs > 1.0)
+            .map(|w| w[1].state.tau_nm[0] - w[0].state.tau_nm[0])
+            .collect();
+        (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt()
+    };
+    let (one, four) = (spread(1.0), spread(4.0));
+    assert!(four > 3.0 * one && four < 4.5 * one, "{one} → {four}");
+
+    let chain = copre_sim::sim_arm::nominal_chain(RobotKind::Arx).unwrap();
+    let p95_speed = |envelope: BroadEnvelope| {
+        let mut spec = TrialSpec::new(
+            RobotKind::Arx,
+            TrialKind::Broad {
+                duration_secs: 20.0,
+            },
+            7,
+            12,
+        );
+        spec.realism.broad = envelope;
+        let s = recorded(
+            &spec,
+            dir.path(),
+            &format!("broad_{}", envelope.max_speed_m_s),
+        );
+        let mut v: Vec<f64> = s
+            .windows(2)
+            .map(|w| {
+                let a = chain.tool_pose(&w[0].state.q_rad).translation.vector;
+                let b = chain.tool_pose(&w[1].state.q_rad).translation.vector;
+                (b - a).norm() / (w[1].state.t_secs - w[0].state.t_secs)
+            })
+            .collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() * 95 / 100]
+    };
+    let default = p95_speed(BroadEnvelope::DEFAULT);
+    let slow = p95_speed(BroadEnvelope {
+        min_speed_m_s: 0.02,
+        max_speed_m_s: 0.05,
+        max_rotation_rad_s: 0.3,
+    });
+    assert!(
+        slow < 0.5 * default,
+        "p95 tip speed {slow} against {default} m/s"
+    );
+
+    let mut c = config(RobotKind::Arx, 3, 2);
+    c.realism = Realism {
+        noise_scale: 2.0,
+        ..Realism::DEFAULT
+    };
+    let out = dir.path().join("rec");
+    record(&c, &out, &|_| {}).unwrap();
+    let m = Manifest::read(&out).unwrap();
+    assert_eq!(m.realism, Some(c.realism));
+    let out2 = dir.path().join("rec_default");
+    record(&config(RobotKind::Arx, 3, 2), &out2, &|_| {}).unwrap();
+    let text = std::fs::read_to_string(out2.join(MANIFEST_FILE)).unwrap();
+    assert!(!text.contains("realism"), "defaults are not written");
+    c.realism.noise_scale = f64::NAN;
+    let out3 = dir.path().join("rec_bad");
+    assert!(record(&c, &out3, &|_| {}).is_err());
+    assert!(!out3.join(MANIFEST_FILE).exists());
 }
