@@ -431,17 +431,7 @@ pub fn render(r: &LogResults) -> String {
          logs: thresholds come only from the calibration recordings.\n",
         r.data_dir
     );
-    let _ = writeln!(
-        s,
-        "| role | kind | files | samples | time (s) | used for |\n|---|---|---:|---:|---:|---|"
-    );
-    for d in &r.data {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {:.1} | {} |",
-            d.role, d.kind, d.files, d.samples, d.secs, d.used_for
-        );
-    }
+    crate::report::markdown::data_table(&mut s, &r.data);
     let _ = writeln!(
         s,
         "\n## Settings\n\nProfile {}, seeds {:?}, calibration rule {} (per kind), K = {}. An \

@@ -57,6 +57,21 @@ fn levels(methods: &[MethodResult]) -> Vec<f64> {
     v
 }
 
+/// Appends the table of the data's roles, kinds, sizes and uses.
+pub fn data_table(s: &mut String, rows: &[crate::report::results::DataRow]) {
+    let _ = writeln!(
+        s,
+        "| role | kind | files | samples | time (s) | used for |\n|---|---|---:|---:|---:|---|"
+    );
+    for d in rows {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {:.1} | {} |",
+            d.role, d.kind, d.files, d.samples, d.secs, d.used_for
+        );
+    }
+}
+
 /// The report's text.
 pub fn render(r: &Results) -> String {
     let mut s = String::new();
@@ -96,17 +111,7 @@ pub fn render(r: &Results) -> String {
             "reused"
         }
     );
-    let _ = writeln!(
-        s,
-        "| role | kind | files | samples | time (s) | used for |\n|---|---|---:|---:|---:|---|"
-    );
-    for d in &r.data {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {:.1} | {} |",
-            d.role, d.kind, d.files, d.samples, d.secs, d.used_for
-        );
-    }
+    data_table(&mut s, &r.data);
     let _ = writeln!(
         s,
         "\nNothing is tuned on contact trials: models are fitted on training runs (checkpoints \

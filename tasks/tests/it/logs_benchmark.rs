@@ -87,8 +87,7 @@ fn benchmark_runs_on_imported_logs_from_a_user_manifest() {
         }
     }
     let out = dir.path().join("out");
-    // No manifest yet: refused, naming the file it looked for.
-    let o = copre(&[
+    let args = [
         "benchmark",
         "--logs",
         logs.to_str().unwrap(),
@@ -96,7 +95,9 @@ fn benchmark_runs_on_imported_logs_from_a_user_manifest() {
         "tiny",
         "--out",
         out.to_str().unwrap(),
-    ]);
+    ];
+    // No manifest yet: refused, naming the file it looked for.
+    let o = copre(&args);
     assert_eq!(o.status.code(), Some(2));
     assert!(
         String::from_utf8_lossy(&o.stderr).contains("manifest.json"),
@@ -108,15 +109,7 @@ fn benchmark_runs_on_imported_logs_from_a_user_manifest() {
         serde_json::to_string_pretty(&serde_json::json!({ "files": entries })).unwrap(),
     )
     .unwrap();
-    let text = ok(&[
-        "benchmark",
-        "--logs",
-        logs.to_str().unwrap(),
-        "--profile",
-        "tiny",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let text = ok(&args);
     assert!(text.contains("report.md"), "{text}");
     let results: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
@@ -169,15 +162,7 @@ fn benchmark_runs_on_imported_logs_from_a_user_manifest() {
             .trim_start_matches("lab_"),
     );
     reimport(&src, first, false);
-    let o = copre(&[
-        "benchmark",
-        "--logs",
-        logs.to_str().unwrap(),
-        "--profile",
-        "tiny",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = copre(&args);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
