@@ -121,6 +121,10 @@ pub struct ArmPlant {
     qdd_rad_s2: Vec<f64>,
     /// Dahl bristle deflection per joint, rad (|z| ≤ ε).
     bristle_rad: Vec<f64>,
+    /// Fraction of the transmitted (motor) torque added to each joint's Coulomb level.
+    load_friction: f64,
+    /// Each joint's motor torque in the last step, N·m.
+    last_drive_nm: Vec<f64>,
     t_secs: f64,
 }
 
@@ -162,8 +166,17 @@ impl ArmPlant {
             qd_rad_s: vec![0.0; n],
             qdd_rad_s2: vec![0.0; n],
             bristle_rad: vec![0.0; n],
+            load_friction: 0.0,
+            last_drive_nm: vec![0.0; n],
             t_secs: 0.0,
         })
+    }
+
+    /// Makes each joint's Coulomb level grow with the torque its gearbox transmits:
+    /// `Fc + fraction · |τ_motor|` (a geared actuator's load-dependent friction; 0, the default,
+    /// is the load-independent model of [`crate::friction`]).
+    pub fn set_load_friction(&mut self, fraction: f64) {
+        self.load_friction = fraction;
     }
 
     /// The plant model.
@@ -216,7 +229,10 @@ impl ArmPlant {
             .joints()
             .iter()
             .zip(&self.bristle_rad)
-            .map(|(f, z)| s * f.coulomb_nm * z / PRESLIDING_RAD)
+            .zip(&self.last_drive_nm)
+            .map(|((f, z), tau)| {
+                s * (f.coulomb_nm + self.load_friction * tau.abs()) * z / PRESLIDING_RAD
+            })
             .collect()
     }
 
@@ -265,7 +281,8 @@ impl ArmPlant {
             let fj = &self.friction.joints()[j];
             let v = qd[j];
             // Dahl: z' = (z + h v') / d with d = 1 + h|v|/ε, so τ_c' = σ0 (z + h v + h Δ) / d.
-            let sigma0 = scale * fj.coulomb_nm / PRESLIDING_RAD;
+            let coulomb = fj.coulomb_nm + self.load_friction * drives[j].tau_nm.abs();
+            let sigma0 = scale * coulomb / PRESLIDING_RAD;
             let d = 1.0 + h_secs * v.abs() / PRESLIDING_RAD;
             bristle_div[j] = d;
             let z_pred = self.bristle_rad[j] + h_secs * v;
@@ -319,6 +336,9 @@ impl ArmPlant {
                 value: f64::NAN,
                 expected: "a positive definite mass matrix",
             });
+        }
+        for (last, d) in self.last_drive_nm.iter_mut().zip(drives) {
+            *last = d.tau_nm;
         }
         for j in 0..n {
             self.qdd_rad_s2[j] = rhs[j] / h_secs;
@@ -462,6 +482,68 @@ mod tests {
         for (j, (q, want)) in p.q_rad().iter().zip(q0).enumerate() {
             assert!((q - want).abs() < 5e-3, "joint {j}: {:?}", p.q_rad());
         }
+    }
+
+    /// The torque a slow sweep of a gravity-loaded joint needs going up and coming down differs
+    /// by twice the Coulomb level: with load-dependent friction 0.2 that band widens by about
+    /// 2 × 0.2 × |τ| (the joint's gravity torque), within 25 % (measured on joint 3, holding
+    /// 5.06 N·m: 0.90 → 2.92 N·m, +2.02 against +2.02 expected).
+    #[test]
+    fn load_dependent_friction_widens_the_hysteresis_by_the_load() {
+        let chain = copre_robot::models::arx_l5_official().unwrap();
+        let n = chain.dof();
+        let q0 = [0.0, 0.88, 0.66, -1.08, 0.0, 0.0];
+        let g = Vector3::new(0.0, 0.0, -9.81);
+        let joint = 2;
+        let band = |fraction: f64| {
+            let mut p = ArmPlant::new(
+                chain.clone(),
+                crate::sim_arm::armature_kg_m2(RobotKind::Arx),
+                FrictionModel::sample(RobotKind::Arx, 3),
+                &q0,
+            )
+            .unwrap();
+            p.set_load_friction(fraction);
+            let kp = [80.0, 70.0, 70.0, 12.7, 12.7, 8.5];
+            let kd = [2.0, 2.0, 2.0, 0.42, 0.42, 0.3];
+            let (amp, w) = (0.1, std::f64::consts::TAU / 4.0);
+            let (mut up, mut down, mut load) = (Vec::new(), Vec::new(), 0.0);
+            for k in 0..8000 {
+                let t = k as f64 * 0.001;
+                let mut target = q0;
+                target[joint] += amp * (w * t).sin();
+                let ff = chain.gravity_torques(&target, &g);
+                let drives: Vec<JointDrive> = (0..n)
+                    .map(|j| JointDrive {
+                        tau_nm: kp[j] * (target[j] - p.q_rad()[j]) - kd[j] * p.qd_rad_s()[j]
+                            + ff[j],
+                        stiffness_nm_rad: kp[j],
+                        damping_nm_s_rad: kd[j],
+                    })
+                    .collect();
+                // The second period, near the middle of the sweep (|sin| < 0.2).
+                if t >= 4.0 && (w * t).sin().abs() < 0.2 {
+                    let residual = drives[joint].tau_nm - ff[joint];
+                    if (w * t).cos() > 0.0 {
+                        up.push(residual);
+                    } else {
+                        down.push(residual);
+                    }
+                    load = ff[joint].abs();
+                }
+                p.step(&drives, &g, &ContactLoad::none(), 0.001).unwrap();
+            }
+            let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+            (mean(&up) - mean(&down), load)
+        };
+        let (plain, load) = band(0.0);
+        let (loaded, _) = band(0.2);
+        let expected = 2.0 * 0.2 * load;
+        assert!(load > 1.0, "joint {joint} carries {load} N·m");
+        assert!(
+            ((loaded - plain) - expected).abs() < 0.25 * expected,
+            "band {plain:.3} → {loaded:.3} N·m, expected +{expected:.3}"
+        );
     }
 
     #[test]

@@ -1,5 +1,5 @@
 //! The simulator's realism settings that no source pins down, as options: the readout's current
-//! noise and the envelope of the broad contact-free motion. Their defaults are the simulator's
+//! noise, the envelope of the broad contact-free motion and load-dependent gearbox friction. Their defaults are the simulator's
 //! assumptions (see [`crate::readout`] and [`crate::broad`]); `copre sim record` takes each as a
 //! flag so that their effect on thresholds and recall can be swept and stated.
 
@@ -42,6 +42,10 @@ pub struct Realism {
     pub noise_scale: f64,
     /// The broad motion's envelope.
     pub broad: BroadEnvelope,
+    /// Load-dependent gearbox friction: each joint's Coulomb level grows by this fraction of
+    /// the torque it transmits (0: load-independent friction, the default).
+    #[serde(default)]
+    pub load_friction: f64,
 }
 
 impl Realism {
@@ -49,6 +53,7 @@ impl Realism {
     pub const DEFAULT: Self = Self {
         noise_scale: 1.0,
         broad: BroadEnvelope::DEFAULT,
+        load_friction: 0.0,
     };
 
     /// Whether these are the defaults.
@@ -68,6 +73,12 @@ impl Realism {
                 self.noise_scale,
                 self.noise_scale.is_finite() && (0.0..=100.0).contains(&self.noise_scale),
                 "a factor in [0, 100]",
+            ),
+            (
+                "load_friction",
+                self.load_friction,
+                self.load_friction.is_finite() && (0.0..=0.5).contains(&self.load_friction),
+                "a fraction in [0, 0.5]",
             ),
             (
                 "broad.min_speed_m_s",

@@ -193,6 +193,8 @@ pub struct SimArmConfig {
     pub payload: Option<TipPayload>,
     /// Multiplies the readout's current-noise σ (1: the defaults).
     pub noise_scale: f64,
+    /// Load-dependent gearbox friction ([`ArmPlant::set_load_friction`]; 0: none).
+    pub load_friction: f64,
 }
 
 impl SimArmConfig {
@@ -216,6 +218,7 @@ impl SimArmConfig {
             skip_margin_m: 0.01,
             payload: None,
             noise_scale: 1.0,
+            load_friction: 0.0,
         }
     }
 }
@@ -357,6 +360,7 @@ impl SimArm {
         // The run starts where the previous one left the gearboxes: at rest, each joint holds a
         // friction torque somewhere within ±Fc.
         plant.set_presliding_state(&presliding);
+        plant.set_load_friction(config.load_friction);
         let mut controller = match robot {
             RobotKind::Arx => {
                 let readout = ArxReadout::new(

@@ -309,6 +309,7 @@ pub fn run_trial(
     }
     config.payload = spec.payload;
     config.noise_scale = spec.realism.noise_scale;
+    config.load_friction = spec.realism.load_friction;
     let mut arm = SimArm::new(config)?;
     let stack_id = match &stack {
         Some(s) => Some(arm.add_object(&s.object(), &cell.stack_pose(s))?),

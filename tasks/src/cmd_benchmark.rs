@@ -778,9 +778,13 @@ pub fn standard_notes(ds: &Dataset) -> Vec<String> {
     if let Some(r) = &ds.manifest.realism {
         n.push(format!(
             "Recorded with realism settings other than the simulator's defaults: readout noise \
-             σ × {}, broad motion at {}–{} m/s and at most {} rad/s (defaults × 1, 0.03–0.15 \
-             m/s, 0.8 rad/s).",
-            r.noise_scale, r.broad.min_speed_m_s, r.broad.max_speed_m_s, r.broad.max_rotation_rad_s
+             σ × {}, broad motion at {}–{} m/s and at most {} rad/s, load-dependent friction {} \
+             (defaults × 1, 0.03–0.15 m/s, 0.8 rad/s, 0).",
+            r.noise_scale,
+            r.broad.min_speed_m_s,
+            r.broad.max_speed_m_s,
+            r.broad.max_rotation_rad_s,
+            r.load_friction
         ));
     }
     if ds.payload.is_empty() && ds.payload_free.is_empty() {

@@ -122,6 +122,10 @@ pub enum SimCommand {
         /// Fastest tip rotation of the broad contact-free motion, rad/s.
         #[arg(long, default_value_t = copre_sim::realism::BroadEnvelope::DEFAULT.max_rotation_rad_s)]
         broad_max_rotation: f64,
+        /// Load-dependent gearbox friction: each joint's Coulomb friction grows by this fraction
+        /// of the torque its motor transmits (0: none).
+        #[arg(long, default_value_t = 0.0)]
+        load_friction: f64,
     },
     /// For each stack of a recorded protocol, print the contact-induced joint-torque change
     /// against the contact-free variability of the torque around the nominal model's prediction.
@@ -159,6 +163,7 @@ pub fn run(cmd: SimCommand) -> anyhow::Result<ExitCode> {
             noise_scale,
             broad_max_speed,
             broad_max_rotation,
+            load_friction,
         } => {
             let realism = copre_sim::realism::Realism {
                 noise_scale,
@@ -167,6 +172,7 @@ pub fn run(cmd: SimCommand) -> anyhow::Result<ExitCode> {
                     max_rotation_rad_s: broad_max_rotation,
                     ..copre_sim::realism::BroadEnvelope::DEFAULT
                 },
+                load_friction,
             };
             record_cmd(
                 robot.into(),
@@ -228,10 +234,12 @@ fn record_cmd(
                 String::new()
             } else {
                 format!(
-                    " --noise-scale {} --broad-max-speed {} --broad-max-rotation {}",
+                    " --noise-scale {} --broad-max-speed {} --broad-max-rotation {} \
+                     --load-friction {}",
                     realism.noise_scale,
                     realism.broad.max_speed_m_s,
-                    realism.broad.max_rotation_rad_s
+                    realism.broad.max_rotation_rad_s,
+                    realism.load_friction
                 )
             }
         ),
@@ -502,6 +510,7 @@ mod tests {
             noise_scale: 1.0,
             broad_max_speed: 0.15,
             broad_max_rotation: 0.8,
+            load_friction: 0.0,
         })));
         assert!(is_usage(run(SimCommand::Record {
             robot: RobotArg::G1,
@@ -513,6 +522,7 @@ mod tests {
             noise_scale: 1.0,
             broad_max_speed: 0.15,
             broad_max_rotation: 0.8,
+            load_friction: 0.0,
         })));
         // A realism setting out of range, before anything is written.
         assert!(is_usage(run(SimCommand::Record {
@@ -525,6 +535,7 @@ mod tests {
             noise_scale: 1.0,
             broad_max_speed: 0.01,
             broad_max_rotation: 0.8,
+            load_friction: 0.0,
         })));
         assert!(!dir.path().join("y").exists());
         // A folder without a manifest has no statistics.
