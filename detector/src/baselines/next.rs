@@ -22,7 +22,7 @@ use crate::families::common::{
     check_sets, check_window, fit_normalizer, residual_stats, summary, tail,
 };
 use crate::families::fit::{Objective, fit};
-use crate::families::shards::{loss_and_grad_sharded, map_parallel};
+use crate::families::shards::{chunked_mean_loss, loss_sharded, map_parallel};
 use crate::method::{Fitted, MethodConfig, RobotKind};
 use crate::method_predictor::MethodPredictor;
 use crate::nn::{Grads, Linear, Lstm, LstmCache, ParamStore, Weights, default_threads};
@@ -398,13 +398,7 @@ impl NextObjective<'_> {
             }
             loss
         };
-        let total = match grads {
-            Some(grads) => loss_and_grad_sharded(net.threads, windows.len(), grads, shard),
-            None => {
-                let mut none = Grads::new(&ParamStore::new());
-                loss_and_grad_sharded(net.threads, windows.len(), &mut none, shard)
-            }
-        };
+        let total = loss_sharded(net.threads, windows.len(), grads, shard);
         total / n.max(1) as f64
     }
 }
@@ -423,11 +417,9 @@ impl Objective for NextObjective<'_> {
     }
 
     fn val_loss(&self, windows: &[(u32, u32)]) -> Result<f64> {
-        let mut total = 0.0;
-        for chunk in windows.chunks(1024) {
-            total += self.run(self.val, chunk, None) * chunk.len() as f64;
-        }
-        Ok(total / windows.len().max(1) as f64)
+        Ok(chunked_mean_loss(windows, |chunk| {
+            self.run(self.val, chunk, None)
+        }))
     }
 }
 

@@ -20,7 +20,7 @@ use crate::families::fit::{
     NormRun, Objective, assemble, final_torque, fit, normalize_runs, push_window,
 };
 use crate::families::mlp::family_spec;
-use crate::families::shards::{loss_and_grad_sharded, map_parallel};
+use crate::families::shards::{chunked_mean_loss, loss_sharded, map_parallel};
 use crate::method::{Fitted, MethodConfig};
 use crate::method_predictor::MethodPredictor;
 use crate::nn::{
@@ -374,13 +374,7 @@ impl GruObjective<'_> {
             }
             se
         };
-        let se = match grads {
-            Some(grads) => loss_and_grad_sharded(net.threads, windows.len(), grads, shard),
-            None => {
-                let mut none = Grads::new(&ParamStore::new());
-                loss_and_grad_sharded(net.threads, windows.len(), &mut none, shard)
-            }
-        };
+        let se = loss_sharded(net.threads, windows.len(), grads, shard);
         se / rows.max(1) as f64
     }
 }
@@ -399,11 +393,9 @@ impl Objective for GruObjective<'_> {
     }
 
     fn val_loss(&self, windows: &[(u32, u32)]) -> Result<f64> {
-        let mut total = 0.0;
-        for chunk in windows.chunks(1024) {
-            total += self.run(self.val, chunk, None) * chunk.len() as f64;
-        }
-        Ok(total / windows.len().max(1) as f64)
+        Ok(chunked_mean_loss(windows, |chunk| {
+            self.run(self.val, chunk, None)
+        }))
     }
 }
 

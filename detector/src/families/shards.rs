@@ -8,8 +8,8 @@
 
 use std::ops::Range;
 
-use crate::nn::Grads;
 use crate::nn::window_model::{SHARD_WINDOWS, run_parallel};
+use crate::nn::{Grads, ParamStore};
 
 /// One shard's job.
 struct Job<W> {
@@ -49,6 +49,36 @@ pub(crate) fn loss_and_grad_sharded<W: Default + Send>(
         loss += job.loss;
     }
     loss
+}
+
+/// [`loss_and_grad_sharded`] with the gradient optional: `None` computes the loss only (the
+/// validation pass).
+pub(crate) fn loss_sharded<W: Default + Send>(
+    threads: usize,
+    n: usize,
+    grads: Option<&mut Grads>,
+    shard: impl Fn(Range<usize>, &mut W, &mut [f32]) -> f64 + Sync,
+) -> f64 {
+    match grads {
+        Some(grads) => loss_and_grad_sharded(threads, n, grads, shard),
+        None => {
+            let mut none = Grads::new(&ParamStore::new());
+            loss_and_grad_sharded(threads, n, &mut none, shard)
+        }
+    }
+}
+
+/// The mean of `mean_loss(chunk)` over `windows` in chunks of 1024 windows, weighted by each
+/// chunk's length (validation without holding every window's activations at once).
+pub(crate) fn chunked_mean_loss(
+    windows: &[(u32, u32)],
+    mean_loss: impl Fn(&[(u32, u32)]) -> f64,
+) -> f64 {
+    let mut total = 0.0;
+    for chunk in windows.chunks(1024) {
+        total += mean_loss(chunk) * chunk.len() as f64;
+    }
+    total / windows.len().max(1) as f64
 }
 
 /// Runs `one(i, work) -> value` for every `i < n` on `threads` threads, in contiguous runs, and
