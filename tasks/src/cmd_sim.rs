@@ -499,44 +499,39 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("a-file");
         std::fs::write(&file, "not a folder").unwrap();
+        // A quick recording into `out` with `jobs` threads and the broad speed cap `broad`.
+        let record = |robot: RobotArg, out: PathBuf, jobs: usize, broad: f64| SimCommand::Record {
+            robot,
+            out,
+            seed: 1,
+            profile: ProfileArg::Quick,
+            jobs: Some(jobs),
+            runs_seed: 0,
+            noise_scale: 1.0,
+            broad_max_speed: broad,
+            broad_max_rotation: 0.8,
+            load_friction: 0.0,
+        };
         // An output folder below a regular file cannot be created.
-        assert!(is_usage(run(SimCommand::Record {
-            robot: RobotArg::Arx,
-            out: file.join("protocol"),
-            seed: 1,
-            profile: ProfileArg::Quick,
-            jobs: Some(1),
-            runs_seed: 0,
-            noise_scale: 1.0,
-            broad_max_speed: 0.15,
-            broad_max_rotation: 0.8,
-            load_friction: 0.0,
-        })));
-        assert!(is_usage(run(SimCommand::Record {
-            robot: RobotArg::G1,
-            out: dir.path().join("x"),
-            seed: 1,
-            profile: ProfileArg::Quick,
-            jobs: Some(0),
-            runs_seed: 0,
-            noise_scale: 1.0,
-            broad_max_speed: 0.15,
-            broad_max_rotation: 0.8,
-            load_friction: 0.0,
-        })));
+        assert!(is_usage(run(record(
+            RobotArg::Arx,
+            file.join("protocol"),
+            1,
+            0.15
+        ))));
+        assert!(is_usage(run(record(
+            RobotArg::G1,
+            dir.path().join("x"),
+            0,
+            0.15
+        ))));
         // A realism setting out of range, before anything is written.
-        assert!(is_usage(run(SimCommand::Record {
-            robot: RobotArg::Arx,
-            out: dir.path().join("y"),
-            seed: 1,
-            profile: ProfileArg::Quick,
-            jobs: Some(1),
-            runs_seed: 0,
-            noise_scale: 1.0,
-            broad_max_speed: 0.01,
-            broad_max_rotation: 0.8,
-            load_friction: 0.0,
-        })));
+        assert!(is_usage(run(record(
+            RobotArg::Arx,
+            dir.path().join("y"),
+            1,
+            0.01
+        ))));
         assert!(!dir.path().join("y").exists());
         // A folder without a manifest has no statistics.
         assert!(is_usage(run(SimCommand::Stats {
