@@ -5,7 +5,8 @@
 # On this project's 2-core machine the whole run takes about 30 minutes (the ARX CoPRE training
 # about 14 of them unloaded, 27 under load; NEXT about 3).
 #
-#   models/build.sh [WORK_DIR]      (default WORK_DIR: target/model-build)
+#   models/build.sh [WORK_DIR] [ROBOTS]   (default WORK_DIR: target/model-build; ROBOTS: "arx g1",
+#                                          or one of them to rebuild only that robot's models)
 #
 # ARX L5 (simulated instance 7, the default of `copre sim record --seed`):
 # - training data: the paper's protocol (train and validation roles) and 120 contact-free
@@ -22,11 +23,20 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 work=${1:-target/model-build}
+robots=${2:-arx g1}
 cargo build --release -p copre_tasks
 copre=target/release/copre
 rm -rf "$work"
 mkdir -p "$work"
 
+for r in $robots; do
+  case $r in
+    arx|g1) ;;
+    *) echo "models/build.sh: unknown robot '$r' (expected arx, g1 or both)" >&2; exit 2 ;;
+  esac
+done
+
+if [[ " $robots " == *" arx "* ]]; then
 echo "== ARX L5"
 arx=$work/arx
 $copre sim record --robot arx --seed 7 --profile paper --out "$arx/protocol"
@@ -48,18 +58,23 @@ $copre calibrate --model "$arx/dynamics" --data "$arx"/protocol/calibration_task
 $copre train --method next --data "$arx/protocol" --out "$arx/next" --seed 7 --epochs 5
 $copre calibrate --model "$arx/next" --data "$arx"/protocol/calibration_task_*.mcap "$arx/free-cal"
 
+for b in dynamics next; do
+  rm -rf "models/arx-$b"
+  cp -r "$arx/$b" "models/arx-$b"
+done
+fi
+
+if [[ " $robots " == *" g1 "* ]]; then
 echo "== G1 right arm"
 g1=$work/g1
 $copre sim record --robot g1 --seed 7 --profile paper --out "$g1/protocol"
 $copre train --data "$g1/protocol" --out "$g1/model" --seed 7
 $copre calibrate --model "$g1/model" --data "$g1"/protocol/crossfit_task_*.mcap
 
-for m in arx g1; do
+fi
+
+for m in $robots; do
   rm -rf "models/$m-copre"
   cp -r "$work/$m/model" "models/$m-copre"
 done
-for b in dynamics next; do
-  rm -rf "models/arx-$b"
-  cp -r "$arx/$b" "models/arx-$b"
-done
-echo "models written: models/arx-copre models/g1-copre models/arx-dynamics models/arx-next"
+echo "models written for: $robots"

@@ -121,8 +121,8 @@ pub struct ArmPlant {
     qdd_rad_s2: Vec<f64>,
     /// Dahl bristle deflection per joint, rad (|z| ≤ ε).
     bristle_rad: Vec<f64>,
-    /// Fraction of the transmitted (motor) torque added to each joint's Coulomb level.
-    load_friction: f64,
+    /// Per joint, the fraction of the transmitted (motor) torque added to its Coulomb level.
+    load_friction: Vec<f64>,
     /// Each joint's motor torque in the last step, N·m.
     last_drive_nm: Vec<f64>,
     t_secs: f64,
@@ -166,17 +166,20 @@ impl ArmPlant {
             qd_rad_s: vec![0.0; n],
             qdd_rad_s2: vec![0.0; n],
             bristle_rad: vec![0.0; n],
-            load_friction: 0.0,
+            load_friction: vec![0.0; n],
             last_drive_nm: vec![0.0; n],
             t_secs: 0.0,
         })
     }
 
     /// Makes each joint's Coulomb level grow with the torque its gearbox transmits:
-    /// `Fc + fraction · |τ_motor|` (a geared actuator's load-dependent friction; 0, the default,
-    /// is the load-independent model of [`crate::friction`]).
-    pub fn set_load_friction(&mut self, fraction: f64) {
-        self.load_friction = fraction;
+    /// `Fc + fraction_j · |τ_motor|` (a geared actuator's load-dependent friction; 0, the default,
+    /// is the load-independent model of [`crate::friction`]). One fraction per joint; a missing
+    /// entry is 0.
+    pub fn set_load_friction(&mut self, fractions: &[f64]) {
+        for (j, f) in self.load_friction.iter_mut().enumerate() {
+            *f = fractions.get(j).copied().unwrap_or(0.0);
+        }
     }
 
     /// The plant model.
@@ -230,9 +233,8 @@ impl ArmPlant {
             .iter()
             .zip(&self.bristle_rad)
             .zip(&self.last_drive_nm)
-            .map(|((f, z), tau)| {
-                s * (f.coulomb_nm + self.load_friction * tau.abs()) * z / PRESLIDING_RAD
-            })
+            .zip(&self.load_friction)
+            .map(|(((f, z), tau), load)| s * (f.coulomb_nm + load * tau.abs()) * z / PRESLIDING_RAD)
             .collect()
     }
 
@@ -281,7 +283,7 @@ impl ArmPlant {
             let fj = &self.friction.joints()[j];
             let v = qd[j];
             // Dahl: z' = (z + h v') / d with d = 1 + h|v|/ε, so τ_c' = σ0 (z + h v + h Δ) / d.
-            let coulomb = fj.coulomb_nm + self.load_friction * drives[j].tau_nm.abs();
+            let coulomb = fj.coulomb_nm + self.load_friction[j] * drives[j].tau_nm.abs();
             let sigma0 = scale * coulomb / PRESLIDING_RAD;
             let d = 1.0 + h_secs * v.abs() / PRESLIDING_RAD;
             bristle_div[j] = d;
@@ -503,7 +505,7 @@ mod tests {
                 &q0,
             )
             .unwrap();
-            p.set_load_friction(fraction);
+            p.set_load_friction(&[fraction; 6]);
             let kp = [80.0, 70.0, 70.0, 12.7, 12.7, 8.5];
             let kd = [2.0, 2.0, 2.0, 0.42, 0.42, 0.3];
             let (amp, w) = (0.1, std::f64::consts::TAU / 4.0);

@@ -5,7 +5,9 @@
 //! One robot instance (`--seed`) is recorded throughout; every run has its own seed (noise,
 //! loop jitter, thermal state, sway, broad waypoints) derived from it and the run's index.
 //! Task-matched runs repeat the pushing path at 0.02, 0.04 and 0.06 m/s without a stack; broad
-//! runs last 120 s; contact trials push each of the five stacks at each speed three times.
+//! runs last 120 s, except the ARX's two broad training runs, which last
+//! [`ARX_TRAIN_BROAD_SECS`]; contact trials push each of the five stacks at each speed three
+//! times.
 //!
 //! | robot | role | task-matched | broad | contact |
 //! |---|---|---|---|---|
@@ -237,12 +239,18 @@ pub struct Manifest {
     pub files: Vec<ManifestEntry>,
     /// G1 cross-fitting folds (empty for the ARX).
     pub folds: Vec<Fold>,
-    /// Realism settings other than the defaults (absent: the defaults).
+    /// The realism settings of the recording (absent in manifests written before they were
+    /// recorded: [`Realism::LEGACY`]; see [`Manifest::realism`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub realism: Option<Realism>,
 }
 
 impl Manifest {
+    /// The realism settings the files were recorded with.
+    pub fn realism(&self) -> Realism {
+        self.realism.unwrap_or(Realism::LEGACY)
+    }
+
     /// Reads `dir/manifest.json`.
     ///
     /// # Errors
@@ -283,6 +291,14 @@ pub fn robot_from_name(name: &str) -> Option<RobotKind> {
 fn speed_tag(v: f64) -> String {
     format!("v{:03.0}", v * 1000.0)
 }
+
+/// Length of each of the ARX's two broad training runs in the `paper` profile, s. The paper
+/// gives the number of runs (two) but not their length for the ARX (the G1's last 120 s). At
+/// 120 s the simulated ARX's broad motion is too little for CoPRE to learn: with 10 % gearbox
+/// loss per stage its broad threshold was 1.32 N at 120 s and 0.91 N at 480 s, and its combined
+/// recall 46.7 % against 93.3 % (ARX instance 7, CoPRE seed 7, `copre benchmark --methods
+/// copre,dynamics`).
+pub const ARX_TRAIN_BROAD_SECS: f64 = 480.0;
 
 /// Builds a plan run by run.
 struct Planner {
@@ -413,7 +429,10 @@ pub fn plan_with_runs_seed(
     match (robot, quick) {
         (RobotKind::Arx, false) => {
             p.tasks(Role::Train, 6);
+            let b = p.broad_secs;
+            p.broad_secs = ARX_TRAIN_BROAD_SECS;
             p.broads(Role::Train, 2);
+            p.broad_secs = b;
             p.tasks(Role::Validation, 2);
             p.broads(Role::Validation, 1);
             p.tasks(Role::Calibration, 3);
@@ -537,7 +556,8 @@ pub struct RecordConfig {
     pub producer: String,
     /// 0: the runs of [`plan`]; otherwise fresh runs (see [`plan_with_runs_seed`]).
     pub runs_seed: u64,
-    /// The readout noise and broad-motion envelope (default: the simulator's assumptions).
+    /// The readout noise, broad-motion envelope and gearbox friction
+    /// ([`Realism::for_robot`] for the defaults).
     pub realism: Realism,
 }
 
@@ -709,7 +729,7 @@ pub fn record(
             .collect(),
         folds: folds_of(robot, &files),
         files,
-        realism: (!config.realism.is_default()).then_some(config.realism),
+        realism: Some(config.realism),
     };
     write_manifest(dir, &manifest)?;
     Ok(manifest)

@@ -19,6 +19,16 @@ impl RobotKind {
         }
     }
 
+    /// Gear stages of each joint's actuator. G1: two for the 5020 and the 4010 (mjlab's motor
+    /// specs, robots.md §2.3). ARX: assumed, as no datasheet gives them: two planetary stages for
+    /// the DM-J4340's 40:1, one for the DM-J4310's 10:1 (robots.md §3.1).
+    pub fn gear_stages(self) -> &'static [u32] {
+        match self {
+            Self::Arx => &[2, 2, 2, 1, 1, 1],
+            Self::G1 => &[2; 7],
+        }
+    }
+
     /// Lower-case name as used on the command line (`arx`, `g1`).
     pub fn name(self) -> &'static str {
         match self {

@@ -54,6 +54,17 @@ pub fn armature_kg_m2(robot: RobotKind) -> Vec<f64> {
     }
 }
 
+/// Each joint's load-dependent friction fraction for a per-stage loss `per_stage`: a gearbox of
+/// n stages, each passing `1 − per_stage` of the torque, loses `1 − (1 − per_stage)ⁿ`
+/// ([`RobotKind::gear_stages`]).
+pub fn load_friction_per_joint(robot: RobotKind, per_stage: f64) -> Vec<f64> {
+    robot
+        .gear_stages()
+        .iter()
+        .map(|&n| 1.0 - (1.0 - per_stage).powi(n as i32))
+        .collect()
+}
+
 /// A shipped model, parsed once per process (parsing a URDF costs milliseconds; a protocol
 /// builds hundreds of arms).
 fn cached(
@@ -191,15 +202,16 @@ pub struct SimArmConfig {
     pub skip_margin_m: f64,
     /// A payload the models do not know about (`None`: the gripper as modelled).
     pub payload: Option<TipPayload>,
-    /// Multiplies the readout's current-noise σ (1: the defaults).
+    /// Multiplies the readout's current-noise σ (1: the readout's own σ).
     pub noise_scale: f64,
-    /// Load-dependent gearbox friction ([`ArmPlant::set_load_friction`]; 0: none).
+    /// Load-dependent gearbox friction per gear stage ([`load_friction_per_joint`]; 0: none).
     pub load_friction: f64,
 }
 
 impl SimArmConfig {
     /// The defaults of `robot`: ARX 32 ms ± 3 ms user loop, SDK defaults; G1 20 ms ± 1 ms with
-    /// sway; the default scene (1 kHz, 2 solver iterations).
+    /// sway; the default scene (1 kHz, 2 solver iterations); the readout noise and gearbox
+    /// friction of [`crate::realism::Realism::for_robot`].
     pub fn new(robot: RobotKind, instance_seed: u64, run_seed: u64, q0_rad: Vec<f64>) -> Self {
         let (user_period_secs, jitter_secs) = match robot {
             RobotKind::Arx => (0.032, 0.003),
@@ -217,8 +229,8 @@ impl SimArmConfig {
             sway: robot == RobotKind::G1,
             skip_margin_m: 0.01,
             payload: None,
-            noise_scale: 1.0,
-            load_friction: 0.0,
+            noise_scale: crate::realism::Realism::for_robot(robot).noise_scale,
+            load_friction: crate::realism::Realism::for_robot(robot).load_friction,
         }
     }
 }
@@ -360,7 +372,7 @@ impl SimArm {
         // The run starts where the previous one left the gearboxes: at rest, each joint holds a
         // friction torque somewhere within ±Fc.
         plant.set_presliding_state(&presliding);
-        plant.set_load_friction(config.load_friction);
+        plant.set_load_friction(&load_friction_per_joint(robot, config.load_friction));
         let mut controller = match robot {
             RobotKind::Arx => {
                 let readout = ArxReadout::new(

@@ -81,7 +81,7 @@ pub struct TrialSpec {
 }
 
 impl TrialSpec {
-    /// A run of `kind` with the default engine and SDK settings.
+    /// A run of `kind` with the default engine and SDK settings and `robot`'s realism defaults.
     pub fn new(robot: RobotKind, kind: TrialKind, instance_seed: u64, run_seed: u64) -> Self {
         Self {
             robot,
@@ -91,7 +91,7 @@ impl TrialSpec {
             scene: SimArmConfig::new(robot, 0, 0, Vec::new()).scene,
             sdk: None,
             payload: None,
-            realism: Realism::DEFAULT,
+            realism: Realism::for_robot(robot),
         }
     }
 }

@@ -233,7 +233,7 @@ fn record_protocol(
             profile.name()
         ),
         runs_seed: 0,
-        realism: copre_sim::realism::Realism::DEFAULT,
+        realism: copre_sim::realism::Realism::for_robot(robot),
     };
     let total = copre_sim::protocol::plan(robot, profile, seed).len();
     let bar = indicatif::ProgressBar::new(total as u64);
@@ -775,16 +775,29 @@ pub fn chosen_methods(
 /// The notes every report carries.
 pub fn standard_notes(ds: &Dataset) -> Vec<String> {
     let mut n = Vec::new();
-    if let Some(r) = &ds.manifest.realism {
+    let r = ds.manifest.realism();
+    let d = copre_sim::realism::Realism::for_robot(ds.robot);
+    if r != d {
         n.push(format!(
-            "Recorded with realism settings other than the simulator's defaults: readout noise \
-             σ × {}, broad motion at {}–{} m/s and at most {} rad/s, load-dependent friction {} \
-             (defaults × 1, 0.03–0.15 m/s, 0.8 rad/s, 0).",
+            "Recorded with realism settings other than the simulator's {} defaults: readout \
+             noise σ × {}, broad motion at {}–{} m/s and at most {} rad/s, gearbox friction \
+             loss {} per stage (defaults × {}, {}–{} m/s, {} rad/s, {}){}.",
+            ds.robot.name(),
             r.noise_scale,
             r.broad.min_speed_m_s,
             r.broad.max_speed_m_s,
             r.broad.max_rotation_rad_s,
-            r.load_friction
+            r.load_friction,
+            d.noise_scale,
+            d.broad.min_speed_m_s,
+            d.broad.max_speed_m_s,
+            d.broad.max_rotation_rad_s,
+            d.load_friction,
+            if ds.manifest.realism.is_none() {
+                "; the manifest names none, so these are the first defaults"
+            } else {
+                ""
+            }
         ));
     }
     if ds.payload.is_empty() && ds.payload_free.is_empty() {

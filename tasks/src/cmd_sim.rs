@@ -113,19 +113,22 @@ pub enum SimCommand {
         #[arg(long, default_value_t = 0)]
         runs_seed: u64,
         /// Multiplies the readout's current-noise σ (ARX 0.02 field units, G1 0.03 N·m; no
-        /// source gives it, so it is an option to sweep).
-        #[arg(long, default_value_t = 1.0)]
-        noise_scale: f64,
-        /// Fastest segment speed of the broad contact-free motion, m/s.
-        #[arg(long, default_value_t = copre_sim::realism::BroadEnvelope::DEFAULT.max_speed_m_s)]
-        broad_max_speed: f64,
-        /// Fastest tip rotation of the broad contact-free motion, rad/s.
-        #[arg(long, default_value_t = copre_sim::realism::BroadEnvelope::DEFAULT.max_rotation_rad_s)]
-        broad_max_rotation: f64,
-        /// Load-dependent gearbox friction: each joint's Coulomb friction grows by this fraction
-        /// of the torque its motor transmits (0: none).
-        #[arg(long, default_value_t = 0.0)]
-        load_friction: f64,
+        /// source gives it, so it is an option to sweep). Default: ARX 3, G1 1.
+        #[arg(long)]
+        noise_scale: Option<f64>,
+        /// Fastest segment speed of the broad contact-free motion, m/s (at least 0.03).
+        /// Default: ARX 0.05, G1 0.15.
+        #[arg(long)]
+        broad_max_speed: Option<f64>,
+        /// Fastest tip rotation of the broad contact-free motion, rad/s. Default: ARX 0.3, G1
+        /// 0.8.
+        #[arg(long)]
+        broad_max_rotation: Option<f64>,
+        /// Load-dependent gearbox friction: the fraction of the transmitted torque each gear
+        /// stage loses to friction (ARX joints 1–3 have two stages, 4–6 one; G1 joints two).
+        /// Default: ARX 0.1, G1 0.
+        #[arg(long)]
+        load_friction: Option<f64>,
     },
     /// For each stack of a recorded protocol, print the contact-induced joint-torque change
     /// against the contact-free variability of the torque around the nominal model's prediction.
@@ -165,24 +168,18 @@ pub fn run(cmd: SimCommand) -> anyhow::Result<ExitCode> {
             broad_max_rotation,
             load_friction,
         } => {
+            let robot: RobotKind = robot.into();
+            let d = copre_sim::realism::Realism::for_robot(robot);
             let realism = copre_sim::realism::Realism {
-                noise_scale,
+                noise_scale: noise_scale.unwrap_or(d.noise_scale),
                 broad: copre_sim::realism::BroadEnvelope {
-                    max_speed_m_s: broad_max_speed,
-                    max_rotation_rad_s: broad_max_rotation,
-                    ..copre_sim::realism::BroadEnvelope::DEFAULT
+                    max_speed_m_s: broad_max_speed.unwrap_or(d.broad.max_speed_m_s),
+                    max_rotation_rad_s: broad_max_rotation.unwrap_or(d.broad.max_rotation_rad_s),
+                    ..d.broad
                 },
-                load_friction,
+                load_friction: load_friction.unwrap_or(d.load_friction),
             };
-            record_cmd(
-                robot.into(),
-                &out,
-                seed,
-                profile.into(),
-                jobs,
-                runs_seed,
-                realism,
-            )
+            record_cmd(robot, &out, seed, profile.into(), jobs, runs_seed, realism)
         }
         SimCommand::Stats { dir } => stats_cmd(&dir),
     }
@@ -230,7 +227,7 @@ fn record_cmd(
             } else {
                 format!(" --runs-seed {runs_seed}")
             },
-            if realism.is_default() {
+            if realism.is_default_for(robot) {
                 String::new()
             } else {
                 format!(
@@ -465,7 +462,7 @@ fn bench(
             jobs,
             producer: "copre sim bench".into(),
             runs_seed: 0,
-            realism: copre_sim::realism::Realism::DEFAULT,
+            realism: copre_sim::realism::Realism::for_robot(robot),
         };
         let start = Instant::now();
         let m = record(&rc, &dir, &|_| {});
@@ -507,10 +504,10 @@ mod tests {
             profile: ProfileArg::Quick,
             jobs: Some(jobs),
             runs_seed: 0,
-            noise_scale: 1.0,
-            broad_max_speed: broad,
-            broad_max_rotation: 0.8,
-            load_friction: 0.0,
+            noise_scale: None,
+            broad_max_speed: Some(broad),
+            broad_max_rotation: None,
+            load_friction: None,
         };
         // An output folder below a regular file cannot be created.
         assert!(is_usage(run(record(

@@ -49,20 +49,23 @@ fn arm_holds_a_pose_with_gravity_compensation() {
     }
 }
 
-/// The task-matched path at 0.04 m/s is tracked during the push within 3 mm RMS (measured
-/// ≈ 1.6 mm on both arms: the SDK's interpolation and the motors' PD lag, the nominal model's
-/// gravity error), and neither it nor a broad run touches anything: no engine contact, every link
+/// The task-matched path at 0.04 m/s is tracked during the push within 5 mm RMS on the ARX and
+/// 3 mm on the G1 (measured 3.3 and 1.8 mm: the SDK's interpolation and the motors' PD lag, the
+/// nominal model's gravity error, and on the ARX the gearboxes' load-dependent friction, which
+/// the L5's soft position gains leave as lag: 1.6 mm without it, 4.8 mm at 15 % loss per
+/// stage), and neither it nor a broad run touches anything: no engine contact, every link
 /// and the end effector above the table (the engine does not resist the table, so this is checked
 /// geometrically).
 #[test]
 fn contact_free_runs_track_and_touch_nothing() {
-    for (robot, rms_bound) in [(RobotKind::Arx, 3e-3), (RobotKind::G1, 3e-3)] {
+    for (robot, rms_bound) in [(RobotKind::Arx, 5e-3), (RobotKind::G1, 3e-3)] {
         let task = run_trial(
             &TrialSpec::new(robot, TrialKind::TaskMatched { speed_m_s: 0.04 }, 1, 2),
             None,
         )
         .unwrap();
         let rms = task.push_tracking_rms_m.unwrap();
+        eprintln!("{robot:?}: push tracking {:.2} mm RMS", rms * 1e3);
         assert!(
             rms < rms_bound,
             "{robot:?}: tracking {:.2} mm RMS",

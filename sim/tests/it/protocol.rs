@@ -19,7 +19,7 @@ fn config(robot: RobotKind, seed: u64, jobs: usize) -> RecordConfig {
         jobs,
         producer: "copre_sim integration test".into(),
         runs_seed: 0,
-        realism: copre_sim::realism::Realism::DEFAULT,
+        realism: copre_sim::realism::Realism::for_robot(robot),
     }
 }
 
@@ -195,7 +195,7 @@ fn recorded(
 /// N·m on joint 1; σ 0.02 field units is 2.3 LSB of the 12-bit torque field), a broad envelope
 /// capped at 0.05 m/s keeps the tip's 95th-percentile speed under half the default's (measured
 /// 0.059 against 0.221 m/s; the segments' speed profile peaks above their mean),
-/// and `record` writes non-default settings into the manifest and refuses invalid ones.
+/// and `record` writes the settings into the manifest and refuses invalid ones.
 #[test]
 fn realism_options_scale_the_noise_bound_the_broad_speed_and_are_recorded() {
     use copre_sim::realism::{BroadEnvelope, Realism};
@@ -247,12 +247,8 @@ fn realism_options_scale_the_noise_bound_the_broad_speed_and_are_recorded() {
         v.sort_by(f64::total_cmp);
         v[v.len() * 95 / 100]
     };
-    let default = p95_speed(BroadEnvelope::DEFAULT);
-    let slow = p95_speed(BroadEnvelope {
-        min_speed_m_s: 0.02,
-        max_speed_m_s: 0.05,
-        max_rotation_rad_s: 0.3,
-    });
+    let default = p95_speed(BroadEnvelope::WIDE);
+    let slow = p95_speed(BroadEnvelope::SLOW);
     assert!(
         slow < 0.5 * default,
         "p95 tip speed {slow} against {default} m/s"
@@ -261,7 +257,7 @@ fn realism_options_scale_the_noise_bound_the_broad_speed_and_are_recorded() {
     let mut c = config(RobotKind::Arx, 3, 2);
     c.realism = Realism {
         noise_scale: 2.0,
-        ..Realism::DEFAULT
+        ..Realism::ARX
     };
     let out = dir.path().join("rec");
     record(&c, &out, &|_| {}).unwrap();
@@ -269,8 +265,18 @@ fn realism_options_scale_the_noise_bound_the_broad_speed_and_are_recorded() {
     assert_eq!(m.realism, Some(c.realism));
     let out2 = dir.path().join("rec_default");
     record(&config(RobotKind::Arx, 3, 2), &out2, &|_| {}).unwrap();
+    let m2 = Manifest::read(&out2).unwrap();
+    assert_eq!(
+        m2.realism,
+        Some(Realism::ARX),
+        "the defaults are written too"
+    );
+    // A manifest that names no settings was recorded with the first defaults.
     let text = std::fs::read_to_string(out2.join(MANIFEST_FILE)).unwrap();
-    assert!(!text.contains("realism"), "defaults are not written");
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json.as_object_mut().unwrap().remove("realism");
+    let old: Manifest = serde_json::from_value(json).unwrap();
+    assert_eq!(old.realism(), Realism::LEGACY);
     c.realism.noise_scale = f64::NAN;
     let out3 = dir.path().join("rec_bad");
     assert!(record(&c, &out3, &|_| {}).is_err());

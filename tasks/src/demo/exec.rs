@@ -67,6 +67,8 @@ pub struct Episode {
     streamer: JointStreamer,
     detector: EpisodeDetector,
     last_cmd: JointCommand,
+    /// The joint positions of the last sample read, rad.
+    last_q_rad: Vec<f64>,
     /// The Rerun recording, if any.
     pub viz: Option<EpisodeRecorder>,
     /// The MCAP recording, if any.
@@ -230,12 +232,14 @@ impl Episode {
     ) -> anyhow::Result<Self> {
         let chain = arm.nominal_chain().clone();
         let last_cmd = JointCommand::hold(streamer.q_rad().to_vec(), kp, kd);
+        let last_q_rad = streamer.q_rad().to_vec();
         let mut e = Self {
             arm,
             chain,
             streamer,
             detector,
             last_cmd,
+            last_q_rad,
             viz,
             mcap,
             watched: Vec::new(),
@@ -296,6 +300,7 @@ impl Episode {
             w.max_tilt_rad = w.max_tilt_rad.max(t);
         }
         self.samples += 1;
+        self.last_q_rad.clone_from(&state.q_rad);
         let sample = Sample {
             state: state.clone(),
             command: self.last_cmd.clone(),
@@ -396,6 +401,12 @@ impl Episode {
                 return Ok(Outcome::Completed);
             }
         }
+    }
+
+    /// The tip pose the last sample's measured joint positions give through the nominal model
+    /// (what the robot itself can know of where its tip is).
+    pub fn measured_tip(&self) -> Isometry3 {
+        self.chain.tool_pose(&self.last_q_rad)
     }
 
     /// Holds `pose` for `secs` (detector not watched).

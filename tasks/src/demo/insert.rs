@@ -38,6 +38,13 @@ const INSERT_SPEED_M_S: f64 = 0.01;
 const RETREAT_SPEED_M_S: f64 = 0.03;
 /// Where each insertion starts: the held book's front this far before the spines, m.
 const PRE_INSERT_M: f64 = 0.03;
+/// How long the arm settles at the pre-insertion pose before it reads where its tip is, s.
+const SETTLE_SECS: f64 = 0.3;
+/// Largest position correction applied from the measured tip, m (a larger error is left as it
+/// is: something other than friction is wrong).
+const MAX_CORRECTION_M: f64 = 0.015;
+/// Speed of the correcting move, m/s.
+const CORRECT_SPEED_M_S: f64 = 0.01;
 /// An insertion that ends more than this short of its depth has jammed, m.
 const DEPTH_TOLERANCE_M: f64 = 0.005;
 /// A standing book tilted more than this fails the task, rad.
@@ -310,6 +317,9 @@ pub fn run_insert(
         here: start_tip,
     };
     let mut inserted_offset_m = None;
+    // The commanded offset that brings the measured tip onto the candidate's line: the
+    // gearboxes' friction leaves the L5's soft position loop millimetres short of a command.
+    let mut correction = Vector3::zeros();
     let ranked = att.rank(&approach_of)?;
     ep.log_candidates(&ranked)?;
     let tip_at = |c: &Candidate, x: f64| {
@@ -333,7 +343,30 @@ pub fn run_insert(
                     Outcome::Completed => {
                         att.traversed.extend([att.here, pre]);
                         att.here = pre;
-                        machine.on_event(Event::ApproachDone)?;
+                        // Settle, read where the tip is, and move the command by the error.
+                        ep.hold(&pre, SETTLE_SECS)?;
+                        let err = pre.translation.vector - ep.measured_tip().translation.vector;
+                        correction = if err.norm() <= MAX_CORRECTION_M {
+                            err
+                        } else {
+                            Vector3::zeros()
+                        };
+                        let corrected = Isometry3::from_parts(
+                            (pre.translation.vector + correction).into(),
+                            pre.rotation,
+                        );
+                        let shift = Episode::line(&pre, &corrected, CORRECT_SPEED_M_S);
+                        match ep.run(&shift, true)? {
+                            Outcome::Completed => {
+                                att.traversed.push(corrected);
+                                att.here = corrected;
+                                machine.on_event(Event::ApproachDone)?;
+                            }
+                            Outcome::Contact(s) => {
+                                att.stopped(s);
+                                machine.on_event(Event::Contact)?;
+                            }
+                        }
                     }
                     Outcome::Contact(s) => {
                         att.stopped(s);
@@ -342,7 +375,11 @@ pub fn run_insert(
                 }
             }
             State::Insert => {
-                let goal = tip_at(&att.current, believed.x);
+                let aim = tip_at(&att.current, believed.x);
+                let goal = Isometry3::from_parts(
+                    (aim.translation.vector + correction).into(),
+                    aim.rotation,
+                );
                 let push = Episode::line(&att.here, &goal, INSERT_SPEED_M_S);
                 let planned = (!setup.with_books && machine.attempts() <= setup.planned_stops)
                     .then(|| stop_rng.random_range(0.3..0.95) * push.duration_secs());

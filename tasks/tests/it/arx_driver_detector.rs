@@ -17,7 +17,7 @@ use copre_sim::workcell::Workcell;
 #[test]
 fn detector_on_the_driver_detects_a_push() {
     let dir = tempfile::tempdir().unwrap();
-    let (_, model, _, _) = super::quick_arx_model(dir.path(), 3);
+    let (_, model, _, _) = super::quick_arx_model(dir.path(), 15);
     let artifact = ModelArtifact::load(&model).unwrap();
     let chain = artifact.chain().unwrap();
     let mut detector = StreamingDetector::new(artifact, chain).unwrap();

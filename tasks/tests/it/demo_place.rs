@@ -106,8 +106,11 @@ fn rrd_has_entities(rrd: &std::path::Path, entities: &[&str]) {
     }
 }
 
+/// Without a detector the arm pushes the cup on: it tilts past the 10° success bound (19° in
+/// this scene, where the ARX's gearbox friction leaves the tip short of its command; it tipped
+/// over before the ARX had load-dependent friction).
 #[test]
-fn without_a_detector_the_cup_tips() {
+fn without_a_detector_the_arm_pushes_the_cup_over_the_bound() {
     let out = copre(&[
         "place",
         "--scene",
@@ -119,7 +122,7 @@ fn without_a_detector_the_cup_tips() {
     let s = both(&out);
     assert_eq!(out.status.code(), Some(1), "{s}");
     assert_eq!(field(&s, "success"), "false", "{s}");
-    assert!(field(&s, "cup tilt").contains("(tipped)"), "{s}");
+    assert!(number(&s, "cup tilt") > 10.0, "{s}");
     assert_eq!(field(&s, "contacts"), "0", "{s}");
 }
 

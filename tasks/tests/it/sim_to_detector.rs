@@ -7,7 +7,7 @@ use std::path::Path;
 #[test]
 fn record_train_calibrate_detect() {
     let dir = tempfile::tempdir().unwrap();
-    let (data, model, train, cal) = super::quick_arx_model(dir.path(), 3);
+    let (data, model, train, cal) = super::quick_arx_model(dir.path(), 15);
     let model_s = model.to_str().unwrap();
     assert!(train.contains("model written"), "{train}");
     assert!(cal.contains("gamma ="), "{cal}");
