@@ -217,6 +217,7 @@ impl SimArmConfig {
             RobotKind::Arx => (0.032, 0.003),
             RobotKind::G1 => (0.020, 0.001),
         };
+        let realism = crate::realism::Realism::for_robot(robot);
         Self {
             robot,
             instance_seed,
@@ -229,8 +230,8 @@ impl SimArmConfig {
             sway: robot == RobotKind::G1,
             skip_margin_m: 0.01,
             payload: None,
-            noise_scale: crate::realism::Realism::for_robot(robot).noise_scale,
-            load_friction: crate::realism::Realism::for_robot(robot).load_friction,
+            noise_scale: realism.noise_scale,
+            load_friction: realism.load_friction,
         }
     }
 }
