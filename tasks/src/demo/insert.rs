@@ -339,34 +339,31 @@ pub fn run_insert(
                 let pre = tip_at(&att.current, pre_x);
                 att.traversed.clear();
                 let transfer = Episode::through(&att.here, &[pre], TRANSFER_SPEED_M_S);
-                match ep.run(&transfer, true)? {
+                let mut outcome = ep.run(&transfer, true)?;
+                if matches!(outcome, Outcome::Completed) {
+                    att.traversed.extend([att.here, pre]);
+                    att.here = pre;
+                    // Settle, read where the tip is, and move the command by the error.
+                    ep.hold(&pre, SETTLE_SECS)?;
+                    let err = pre.translation.vector - ep.measured_tip().translation.vector;
+                    correction = if err.norm() <= MAX_CORRECTION_M {
+                        err
+                    } else {
+                        Vector3::zeros()
+                    };
+                    let corrected = Isometry3::from_parts(
+                        (pre.translation.vector + correction).into(),
+                        pre.rotation,
+                    );
+                    outcome = ep.run(&Episode::line(&pre, &corrected, CORRECT_SPEED_M_S), true)?;
+                    if matches!(outcome, Outcome::Completed) {
+                        att.traversed.push(corrected);
+                        att.here = corrected;
+                    }
+                }
+                match outcome {
                     Outcome::Completed => {
-                        att.traversed.extend([att.here, pre]);
-                        att.here = pre;
-                        // Settle, read where the tip is, and move the command by the error.
-                        ep.hold(&pre, SETTLE_SECS)?;
-                        let err = pre.translation.vector - ep.measured_tip().translation.vector;
-                        correction = if err.norm() <= MAX_CORRECTION_M {
-                            err
-                        } else {
-                            Vector3::zeros()
-                        };
-                        let corrected = Isometry3::from_parts(
-                            (pre.translation.vector + correction).into(),
-                            pre.rotation,
-                        );
-                        let shift = Episode::line(&pre, &corrected, CORRECT_SPEED_M_S);
-                        match ep.run(&shift, true)? {
-                            Outcome::Completed => {
-                                att.traversed.push(corrected);
-                                att.here = corrected;
-                                machine.on_event(Event::ApproachDone)?;
-                            }
-                            Outcome::Contact(s) => {
-                                att.stopped(s);
-                                machine.on_event(Event::Contact)?;
-                            }
-                        }
+                        machine.on_event(Event::ApproachDone)?;
                     }
                     Outcome::Contact(s) => {
                         att.stopped(s);
