@@ -10,7 +10,7 @@
 #
 # ARX L5 (simulated instance 7, the default of `copre sim record --seed`):
 # - training data: the paper's protocol (train and validation roles) and 120 contact-free
-#   episodes of each demo (`copre place --scene free`, `copre insert-book --scene free`, seeds
+#   episodes of each task (`tasks place --scene free`, `tasks insert-book --scene free`, seeds
 #   41-160: the demos' transfers, approaches, stops, retreats and retries with nothing to touch);
 # - threshold: the zero-alarm rule over the protocol's task-matched calibration runs and 40 more
 #   contact-free episodes of each demo (seeds 1-40), so the demos' motions never raise an alarm.
@@ -26,6 +26,7 @@ work=${1:-target/model-build}
 robots=${2:-arx g1}
 cargo build --release -p copre_tasks
 copre=target/release/copre
+tasks=target/release/tasks
 rm -rf "$work"
 mkdir -p "$work"
 
@@ -43,9 +44,9 @@ $copre sim record --robot arx --seed 7 --profile paper --out "$arx/protocol"
 mkdir -p "$arx/free-train" "$arx/free-cal"
 for s in $(seq 1 160); do
   if [ "$s" -le 40 ]; then dir=$arx/free-cal; else dir=$arx/free-train; fi
-  $copre place --scene free --detector none --seed "$s" \
+  $tasks place --scene free --detector none --seed "$s" \
     --mcap "$dir/place_s$(printf %03d "$s").mcap" > /dev/null 2>&1
-  $copre insert-book --scene free --detector none --seed "$s" \
+  $tasks insert-book --scene free --detector none --seed "$s" \
     --mcap "$dir/insert_s$(printf %03d "$s").mcap" > /dev/null 2>&1
 done
 $copre train --data "$arx/protocol" "$arx/free-train" --out "$arx/model" --seed 7

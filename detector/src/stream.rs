@@ -54,6 +54,30 @@ pub enum FaultKind {
     },
 }
 
+/// The fault in words, for logs and summaries.
+impl std::fmt::Display for FaultKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::NonFinite => f.write_str("a NaN or infinite value in the sample"),
+            Self::MissingJoint { expected, got } => write!(
+                f,
+                "a sample with {got} values where the model has {expected} joints"
+            ),
+            Self::Gap { dt_secs, max_secs } => write!(
+                f,
+                "{:.1} ms since the previous sample, over the {:.1} ms allowed",
+                1e3 * dt_secs,
+                1e3 * max_secs
+            ),
+            Self::Stale { dt_secs } => write!(
+                f,
+                "a sample whose time did not advance ({:.1} ms)",
+                1e3 * dt_secs
+            ),
+        }
+    }
+}
+
 /// The detector's decision at a sample.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Decision {

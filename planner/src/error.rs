@@ -36,20 +36,6 @@ pub enum Error {
         /// What the value is.
         what: &'static str,
     },
-    /// The differential-IK QP could not be set up (clarabel refused the data).
-    #[error("the IK QP could not be set up: {message}")]
-    QpSetup {
-        /// clarabel's message.
-        message: String,
-    },
-    /// The differential-IK QP ended without a solution.
-    #[error("the IK QP ended with status {status} after {iterations} iterations")]
-    QpFailed {
-        /// clarabel's status, as it prints it.
-        status: String,
-        /// Interior-point iterations run.
-        iterations: u32,
-    },
     /// A primitive or query needs at least one pose and got none.
     #[error("{what} needs at least one pose")]
     EmptyPath {

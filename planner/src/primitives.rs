@@ -1,19 +1,23 @@
-//! Motion primitives as data: approach, stop, retreat along the traversed path, place and insert,
-//! each a sequence of tool waypoints (world frame) that [`MotionPrimitive::joint_targets`] turns
-//! into joint targets with the differential IK.
+//! Motion primitives as data: transfer, approach, stop, retreat along the traversed path, place,
+//! insert and depart, each a sequence of tool waypoints (world frame) with a speed and a speed
+//! profile. [`MotionPrimitive::path_from`] times one as a `copre_motion::CartesianPath` for the
+//! user loop to stream; [`MotionPrimitive::joint_targets`] solves its waypoints with the same
+//! inverse kinematics (`copre_motion::IkSolver`).
 //!
 //! The world frame here is the arm's base frame; a caller with another world composes
 //! `base_from_world` in before handing poses over.
 
+use copre_motion::{CartesianPath, IkSolver, TimeScaling};
 use copre_robot::math::{Isometry3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::diff_ik::{DiffIk, IkTarget};
 use crate::{Error, Result};
 
 /// What a primitive does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum PrimitiveKind {
+    /// A free move between two poses (to where an approach starts).
+    Transfer,
     /// Move to the pre-place or pre-insert pose.
     Approach,
     /// Hold still where the arm is.
@@ -24,12 +28,31 @@ pub enum PrimitiveKind {
     Place,
     /// Push into a slot to depth and release.
     Insert,
+    /// Move away after a release.
+    Depart,
+}
+
+/// How a primitive moves along its waypoints.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Profile {
+    /// Minimum-jerk legs between the corners, at rest at each: each leg lasts `1.875 d / v` (the
+    /// peak of a minimum-jerk leg is 1.875 × its mean speed), at least 0.4 s, with `d` the leg's
+    /// translation plus 0.05 m per radian of rotation.
+    Smooth,
+    /// Constant speed between ramps of `ramp_secs` on each leg (a guarded move: the detector
+    /// watches a steady speed).
+    Cruise {
+        /// Duration of each ramp, s.
+        ramp_secs: f64,
+    },
 }
 
 /// Speeds and distances of the primitives.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct PrimitiveConfig {
+    /// Tool speed of free transfers, m/s.
+    pub transfer_speed_m_s: f64,
     /// Tool speed while approaching, m/s.
     pub approach_speed_m_s: f64,
     /// Tool speed while placing, m/s.
@@ -38,6 +61,10 @@ pub struct PrimitiveConfig {
     pub insert_speed_m_s: f64,
     /// Tool speed while retreating, m/s.
     pub retreat_speed_m_s: f64,
+    /// Tool speed while departing after a release, m/s.
+    pub depart_speed_m_s: f64,
+    /// Ramp time of the constant-speed primitives (approach, place, insert), s.
+    pub ramp_secs: f64,
     /// Largest translation between waypoints, m.
     pub step_m: f64,
     /// Largest rotation between waypoints, rad.
@@ -53,14 +80,18 @@ pub struct PrimitiveConfig {
 }
 
 impl Default for PrimitiveConfig {
-    /// Approach 0.1 m/s, place 0.03 m/s, insert 0.02 m/s, retreat 0.05 m/s; 5 mm / 0.05 rad
-    /// waypoints; hover 6 cm; insertion along the target's −z from 5 cm; retreat 8 cm.
+    /// Transfer 0.06 m/s, approach 0.1 m/s, place 0.03 m/s, insert 0.02 m/s, retreat 0.05 m/s,
+    /// depart 0.04 m/s, 0.15 s ramps; 5 mm / 0.05 rad waypoints; hover 6 cm; insertion along the
+    /// target's −z from 5 cm; retreat 8 cm.
     fn default() -> Self {
         Self {
+            transfer_speed_m_s: 0.06,
             approach_speed_m_s: 0.1,
             place_speed_m_s: 0.03,
             insert_speed_m_s: 0.02,
             retreat_speed_m_s: 0.05,
+            depart_speed_m_s: 0.04,
+            ramp_secs: 0.15,
             step_m: 0.005,
             step_rad: 0.05,
             hover_m: 0.06,
@@ -79,10 +110,12 @@ impl PrimitiveConfig {
     /// [`Error::InvalidConfig`] naming the first bad field.
     pub fn validate(&self) -> Result<()> {
         for (field, value) in [
+            ("transfer_speed_m_s", self.transfer_speed_m_s),
             ("approach_speed_m_s", self.approach_speed_m_s),
             ("place_speed_m_s", self.place_speed_m_s),
             ("insert_speed_m_s", self.insert_speed_m_s),
             ("retreat_speed_m_s", self.retreat_speed_m_s),
+            ("depart_speed_m_s", self.depart_speed_m_s),
             ("step_m", self.step_m),
             ("step_rad", self.step_rad),
         ] {
@@ -95,6 +128,7 @@ impl PrimitiveConfig {
             }
         }
         for (field, value) in [
+            ("ramp_secs", self.ramp_secs),
             ("hover_m", self.hover_m),
             ("insert_standoff_m", self.insert_standoff_m),
             ("retreat_m", self.retreat_m),
@@ -132,6 +166,8 @@ pub struct MotionPrimitive {
     pub waypoints: Vec<Isometry3>,
     /// Tool speed along the path, m/s (0 for a stop).
     pub speed_m_s: f64,
+    /// How it moves along the waypoints.
+    pub profile: Profile,
     /// Whether the gripper releases at the end.
     pub release_at_end: bool,
 }
@@ -178,13 +214,80 @@ impl MotionPrimitive {
     /// # Errors
     /// [`Error::InvalidConfig`] for a bad config.
     pub fn approach(from: &Isometry3, to: &Isometry3, config: &PrimitiveConfig) -> Result<Self> {
+        Self::line(
+            PrimitiveKind::Approach,
+            from,
+            to,
+            config.approach_speed_m_s,
+            Profile::Cruise {
+                ramp_secs: config.ramp_secs,
+            },
+            config,
+        )
+    }
+
+    /// A free move from `from` to `to` (minimum jerk, at the transfer speed).
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for a bad config.
+    pub fn transfer(from: &Isometry3, to: &Isometry3, config: &PrimitiveConfig) -> Result<Self> {
+        Self::line(
+            PrimitiveKind::Transfer,
+            from,
+            to,
+            config.transfer_speed_m_s,
+            Profile::Smooth,
+            config,
+        )
+    }
+
+    /// Away from the pose of a release, `from`, to `to` (minimum jerk, at the depart speed).
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for a bad config.
+    pub fn depart(from: &Isometry3, to: &Isometry3, config: &PrimitiveConfig) -> Result<Self> {
+        Self::line(
+            PrimitiveKind::Depart,
+            from,
+            to,
+            config.depart_speed_m_s,
+            Profile::Smooth,
+            config,
+        )
+    }
+
+    fn line(
+        kind: PrimitiveKind,
+        from: &Isometry3,
+        to: &Isometry3,
+        speed_m_s: f64,
+        profile: Profile,
+        config: &PrimitiveConfig,
+    ) -> Result<Self> {
         config.validate()?;
         Ok(Self {
-            kind: PrimitiveKind::Approach,
+            kind,
             waypoints: linear_path(from, to, config.step_m, config.step_rad),
-            speed_m_s: config.approach_speed_m_s,
+            speed_m_s,
+            profile,
             release_at_end: false,
         })
+    }
+
+    /// The same primitive at another tool speed, m/s.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for a speed that is not finite and > 0.
+    pub fn at_speed(mut self, speed_m_s: f64) -> Result<Self> {
+        if !(speed_m_s.is_finite() && speed_m_s > 0.0) {
+            return Err(Error::InvalidConfig {
+                field: "speed_m_s",
+                value: speed_m_s,
+                reason: "must be finite and > 0",
+            });
+        }
+        self.speed_m_s = speed_m_s;
+        Ok(self)
     }
 
     /// Hold at `at`.
@@ -193,6 +296,7 @@ impl MotionPrimitive {
             kind: PrimitiveKind::Stop,
             waypoints: vec![*at],
             speed_m_s: 0.0,
+            profile: Profile::Smooth,
             release_at_end: false,
         }
     }
@@ -228,6 +332,7 @@ impl MotionPrimitive {
             kind: PrimitiveKind::Retreat,
             waypoints,
             speed_m_s: config.retreat_speed_m_s,
+            profile: Profile::Smooth,
             release_at_end: false,
         })
     }
@@ -245,19 +350,31 @@ impl MotionPrimitive {
     /// # Errors
     /// [`Error::InvalidConfig`] for a bad config.
     pub fn place(world_from_tool_placed: &Isometry3, config: &PrimitiveConfig) -> Result<Self> {
-        config.validate()?;
         let from = Self::pre_place_pose(world_from_tool_placed, config);
-        Ok(Self {
-            kind: PrimitiveKind::Place,
-            waypoints: linear_path(
-                &from,
-                world_from_tool_placed,
-                config.step_m,
-                config.step_rad,
-            ),
-            speed_m_s: config.place_speed_m_s,
-            release_at_end: true,
-        })
+        Self::place_from(&from, world_from_tool_placed, config)
+    }
+
+    /// Descend from `from` (where the arm hovers) onto the placed tool pose, then release.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for a bad config.
+    pub fn place_from(
+        from: &Isometry3,
+        world_from_tool_placed: &Isometry3,
+        config: &PrimitiveConfig,
+    ) -> Result<Self> {
+        let mut p = Self::line(
+            PrimitiveKind::Place,
+            from,
+            world_from_tool_placed,
+            config.place_speed_m_s,
+            Profile::Cruise {
+                ramp_secs: config.ramp_secs,
+            },
+            config,
+        )?;
+        p.release_at_end = true;
+        Ok(p)
     }
 
     /// The pose inserting starts from: `config.insert_standoff_m` back along the insertion axis
@@ -275,19 +392,58 @@ impl MotionPrimitive {
     /// # Errors
     /// [`Error::InvalidConfig`] for a bad config.
     pub fn insert(world_from_tool_inserted: &Isometry3, config: &PrimitiveConfig) -> Result<Self> {
-        config.validate()?;
         let from = Self::pre_insert_pose(world_from_tool_inserted, config);
-        Ok(Self {
-            kind: PrimitiveKind::Insert,
-            waypoints: linear_path(
-                &from,
-                world_from_tool_inserted,
-                config.step_m,
-                config.step_rad,
-            ),
-            speed_m_s: config.insert_speed_m_s,
-            release_at_end: true,
-        })
+        Self::insert_from(&from, world_from_tool_inserted, config)
+    }
+
+    /// Push from `from` (the arm's pre-insertion pose) to the inserted tool pose, then release.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for a bad config.
+    pub fn insert_from(
+        from: &Isometry3,
+        world_from_tool_inserted: &Isometry3,
+        config: &PrimitiveConfig,
+    ) -> Result<Self> {
+        let mut p = Self::line(
+            PrimitiveKind::Insert,
+            from,
+            world_from_tool_inserted,
+            config.insert_speed_m_s,
+            Profile::Cruise {
+                ramp_secs: config.ramp_secs,
+            },
+            config,
+        )?;
+        p.release_at_end = true;
+        Ok(p)
+    }
+
+    /// The primitive timed as a tool path that starts at `start` (where the arm is commanded
+    /// now; usually the first waypoint) and goes through the waypoints' corners
+    /// ([`corners`]) with the primitive's profile and speed. A stop is a path that stays at
+    /// `start`.
+    pub fn path_from(&self, start: &Isometry3) -> CartesianPath {
+        let mut path = CartesianPath::new(*start);
+        if self.kind == PrimitiveKind::Stop || self.speed_m_s <= 0.0 {
+            return path;
+        }
+        let mut at = *start;
+        for corner in corners(&self.waypoints) {
+            match self.profile {
+                Profile::Smooth => {
+                    let d = (corner.translation.vector - at.translation.vector).norm()
+                        + 0.05 * at.rotation.angle_to(&corner.rotation);
+                    let secs = (1.875 * d / self.speed_m_s).max(0.4);
+                    path.move_to(corner, secs, TimeScaling::MinJerk);
+                }
+                Profile::Cruise { ramp_secs } => {
+                    path.move_at_speed(corner, self.speed_m_s, ramp_secs);
+                }
+            }
+            at = corner;
+        }
+        path
     }
 
     /// Length of the path (translation), m.
@@ -307,20 +463,29 @@ impl MotionPrimitive {
         }
     }
 
-    /// Joint targets for every waypoint, each solved by [`DiffIk::drive_to`] from the previous
-    /// one's solution (starting at `q0_rad`) with the full pose as the target and `q0_rad` as the
-    /// posture.
+    /// Joint targets for every waypoint, each solved by `ik` warm-started from the previous
+    /// one's solution (starting at `q0_rad`) with the full pose as the target; `reached` when
+    /// every solve is within the solver's tolerances.
     ///
     /// # Errors
-    /// As [`DiffIk::drive_to`].
-    pub fn joint_targets(&self, ik: &DiffIk<'_>, q0_rad: &[f64]) -> Result<JointPath> {
+    /// [`Error::DimensionMismatch`] when `q0_rad` is not one value per joint of `ik`'s chain.
+    pub fn joint_targets(&self, ik: &IkSolver, q0_rad: &[f64]) -> Result<JointPath> {
+        let n = ik.chain().dof();
+        if q0_rad.len() != n {
+            return Err(Error::DimensionMismatch {
+                what: "q0_rad",
+                expected: n,
+                got: q0_rad.len(),
+            });
+        }
+        let c = ik.config();
         let mut q = q0_rad.to_vec();
         let mut out = Vec::with_capacity(self.waypoints.len());
         let mut reached = true;
         let mut max_err: f64 = 0.0;
         for w in &self.waypoints {
-            let o = ik.drive_to(&q, &IkTarget::pose(w), Some(q0_rad))?;
-            reached &= o.converged;
+            let o = ik.solve(w, &q);
+            reached &= o.within(c.tolerance_m, c.tolerance_rad);
             max_err = max_err.max(o.position_error_m);
             q = o.q_rad;
             out.push(q.clone());
@@ -331,6 +496,29 @@ impl MotionPrimitive {
             max_position_error_m: max_err,
         })
     }
+}
+
+/// The poses of `path` where its direction of translation changes, and its last pose (the
+/// corners a path through `path` must visit).
+pub fn corners(path: &[Isometry3]) -> Vec<Isometry3> {
+    let mut out: Vec<Isometry3> = Vec::new();
+    let mut dir: Option<Vector3> = None;
+    for w in path.windows(2) {
+        let d = w[1].translation.vector - w[0].translation.vector;
+        let Some(u) = d.try_normalize(1e-9) else {
+            continue;
+        };
+        if let Some(prev) = dir
+            && prev.dot(&u) < 0.999
+        {
+            out.push(w[0]);
+        }
+        dir = Some(u);
+    }
+    if let Some(last) = path.last() {
+        out.push(*last);
+    }
+    out
 }
 
 /// The tool poses swept by a sequence of primitives, in order, for asking the belief about them.

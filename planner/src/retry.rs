@@ -110,6 +110,36 @@ impl State {
     }
 }
 
+/// The state in words, for summaries: `done after 2 attempts (1 contact)`, `failed: all 5
+/// attempts ended in a contact`, and so on; the non-terminal states by their names.
+impl std::fmt::Display for State {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let plural =
+            |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
+        match self {
+            State::Done(s) => write!(
+                f,
+                "done after {} ({})",
+                plural(s.attempts, "attempt", "attempts"),
+                plural(s.contacts, "contact", "contacts")
+            ),
+            State::Failed(FailureReason::AttemptsExhausted { attempts }) => write!(
+                f,
+                "failed: all {} ended in a contact",
+                plural(*attempts, "attempt", "attempts")
+            ),
+            State::Failed(FailureReason::NoCandidates) => {
+                write!(f, "failed: no candidate left to try")
+            }
+            State::Failed(FailureReason::Timeout { state }) => {
+                write!(f, "failed: timed out in {state}")
+            }
+            State::Failed(FailureReason::Aborted { reason }) => write!(f, "aborted: {reason}"),
+            other => f.write_str(other.name()),
+        }
+    }
+}
+
 /// What the runner reports.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub enum Event {

@@ -185,6 +185,10 @@ pub trait Arm {
     /// The nominal time between two samples delivered by [`Arm::read_state`], seconds.
     fn nominal_period_secs(&self) -> f64;
 
+    /// The arm's clock now, seconds, on the clock of [`JointState::t_secs`]: a simulator's time,
+    /// a driver's bus time, a replay's latest sample. Motions are timed by it.
+    fn now_secs(&self) -> f64;
+
     /// Returns the next state sample, waiting for it if needed: a simulator advances its physics
     /// to it, a driver waits on its bus, a replay reads the next record.
     ///
@@ -198,6 +202,17 @@ pub trait Arm {
     /// # Errors
     /// The command is invalid (nothing was sent) or the arm could not take it.
     fn send_command(&mut self, cmd: &JointCommand) -> Result<()>;
+
+    /// Opens the gripper to let go of what it holds; the arm keeps following its commands. The
+    /// gripper opens over the following samples (a simulator may let go at once).
+    ///
+    /// # Errors
+    /// [`Error::Arm`] when the arm has no gripper (the default) or could not open it.
+    fn release_grasp(&mut self) -> Result<()> {
+        Err(Error::Arm {
+            message: "this arm has no gripper to open".into(),
+        })
+    }
 }
 
 #[cfg(test)]

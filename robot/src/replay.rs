@@ -151,16 +151,19 @@ impl Arm for ReplayArm {
         self.recording.meta.sample_period_secs
     }
 
+    fn now_secs(&self) -> f64 {
+        self.next
+            .checked_sub(1)
+            .map_or(0.0, |i| self.recording.samples[i].state.t_secs)
+    }
+
     fn read_state(&mut self) -> Result<JointState> {
         Ok(self.read_sample()?.state)
     }
 
     fn send_command(&mut self, cmd: &JointCommand) -> Result<()> {
         self.limits.validate_command(cmd)?;
-        let t = self
-            .next
-            .checked_sub(1)
-            .map_or(0.0, |i| self.recording.samples[i].state.t_secs);
+        let t = self.now_secs();
         self.sent.push((t, cmd.clone()));
         Ok(())
     }

@@ -17,13 +17,13 @@ use nalgebra::Translation3;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::ik::IkSolver;
-use crate::motion::{CartesianPath, TimeScaling};
 use crate::realism::BroadEnvelope;
 use crate::rng::{Stream, stream_rng};
 use crate::sim_arm::lowest_link_z_m;
 use crate::workcell::Workcell;
 use crate::{EeShape, Error, Result};
+use copre_motion::IkSolver;
+use copre_motion::{CartesianPath, TimeScaling};
 
 /// Smallest height of any link or the end effector above the table in broad motion, m.
 pub const BROAD_CLEARANCE_M: f64 = 0.02;
@@ -83,7 +83,7 @@ impl Checker<'_> {
 /// solver reaches from `q_start`), drawn from `motion_seed`'s [`Stream::Motion`] stream.
 ///
 /// # Errors
-/// [`Error::Unreachable`] if no feasible waypoint is found in 200 draws (a work cell whose box
+/// [`Error::Motion`] (unreachable) if no feasible waypoint is found in 200 draws (a work cell whose box
 /// the arm cannot reach).
 pub fn broad_path(
     cell: &Workcell,
@@ -129,14 +129,14 @@ pub fn broad_path(
             }
         }
         let Some((target, secs, q_end)) = accepted else {
-            return Err(Error::Unreachable {
+            return Err(Error::Motion(copre_motion::Error::Unreachable {
                 what: format!(
                     "a broad-motion waypoint of the {} work cell",
                     cell.robot.name()
                 ),
                 position_error_m: f64::NAN,
                 orientation_error_rad: f64::NAN,
-            });
+            }));
         };
         path.move_to(target, secs, TimeScaling::MinJerk);
         if rng.random_bool(0.35) {

@@ -64,18 +64,10 @@ pub enum Error {
         /// The underlying error.
         source: std::io::Error,
     },
-    /// The inverse kinematics found no joint configuration for a pose of a motion.
-    #[error(
-        "no joint configuration reaches {what} (residual {position_error_m} m, {orientation_error_rad} rad)"
-    )]
-    Unreachable {
-        /// Which pose of which motion.
-        what: String,
-        /// Position residual of the best solution, m.
-        position_error_m: f64,
-        /// Orientation residual of the best solution, rad.
-        orientation_error_rad: f64,
-    },
+    /// A motion the motion stack cannot turn into joint commands (an unreachable pose, a path
+    /// too fast for the joints).
+    #[error(transparent)]
+    Motion(#[from] copre_motion::Error),
     /// A protocol folder or manifest is not what `copre sim record` writes.
     #[error("{}: {message}", path.display())]
     Protocol {

@@ -3,7 +3,7 @@
 //! the motors' MIT law, the ARX SDK, quantised and mis-scaled torque readings), the paper's
 //! sliding-resistance gauge, the motions and the recorded data protocol.
 //!
-//! This crate depends on `copre_robot` and the physics engine (rapier3d, parry3d). Nothing below it
+//! This crate depends on `copre_robot`, `copre_motion` and the physics engine (rapier3d, parry3d). Nothing below it
 //! (robot, detector) may depend on it; the command-line layer (`copre sim ...`) sits above it.
 //! Everything random is seeded ([`rng`]): the same seed gives identical numbers and files.
 //!
@@ -43,9 +43,9 @@
 //!   limits and hands the command to the controller; `read_state` advances the physics to the next
 //!   polling time and returns the reading; ground truth (contact wrench, tip and shape poses,
 //!   object poses, clearances) is available beside.
-//! - **Motions** ([`motion`], [`workcell`], [`broad`], [`ik`]): Cartesian paths (minimum-jerk
-//!   moves, constant-speed pushes) turned into streamed `q_cmd`, `q̇_cmd` by damped-least-squares
-//!   IK with limit clamping and a null-space posture. The push: approach, push 70 mm at 0.02,
+//! - **Motions** ([`workcell`], [`broad`], and the workspace's one motion stack, `copre_motion`):
+//!   Cartesian paths (minimum-jerk moves, constant-speed pushes) turned into streamed `q_cmd`,
+//!   `q̇_cmd` by damped-least-squares IK with limit clamping and a null-space posture. The push: approach, push 70 mm at 0.02,
 //!   0.04 or 0.06 m/s, stop, retreat; its twin without the stack; broad motions of random
 //!   waypoints with stops and reversals, checked reachable and clear of the table.
 //! - **Protocol** ([`protocol`], [`trial`], [`stats`]): `copre sim record` writes the paper's
@@ -61,9 +61,7 @@ mod ee_shape;
 mod error;
 pub mod friction;
 pub mod gauge;
-pub mod ik;
 pub mod kernel;
-pub mod motion;
 pub mod motor;
 pub mod plant;
 pub mod protocol;
@@ -80,6 +78,7 @@ pub mod sway;
 pub mod trial;
 pub mod virtual_bus;
 pub mod workcell;
+pub mod world;
 
 pub use self::books::{
     BOOK_FOOTPRINT_M, BookStack, PAPER_DENSITY_KG_M3, PAPER_SLIDING_RESISTANCE_N,
@@ -92,3 +91,4 @@ pub use self::scene::{
     BoxObject, ContactWrench, EeContact, ObjectId, ProbeId, Scene, SceneConfig, from_pose, to_pose,
 };
 pub use self::sim_arm::{SimArm, SimArmConfig, TipPayload};
+pub use self::world::{ArmWorld, Grasp, GroundTruth, WorldConfig};

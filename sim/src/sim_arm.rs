@@ -20,20 +20,19 @@
 
 use copre_robot::math::{Isometry3, Matrix3, Vector3};
 use copre_robot::models::{arx_l5, arx_l5_official, g1_right_arm};
-use copre_robot::{Arm, Chain, Geometry, JointCommand, JointLimits, JointState, Wrench};
+use copre_robot::{Arm, Chain, Geometry, JointCommand, JointLimits, JointState};
 use std::sync::OnceLock;
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::controller::{ArxController, Controller, G1Controller};
-use crate::friction::{FrictionModel, ThermalDrift};
 use crate::motor::JointDrive;
-use crate::plant::{ArmPlant, ContactLoad};
+use crate::plant::ArmPlant;
 use crate::readout::{ArxReadout, G1Readout, ReadoutConfig};
 use crate::rng::{Stream, stream_rng};
 use crate::sdk::{ArxSdkConfig, SdkMode};
-use crate::sway::TorsoSway;
+use crate::world::{ArmWorld, WorldConfig};
 use crate::{
     BoxObject, ContactWrench, EeShape, Error, ObjectId, Result, RobotKind, Scene, SceneConfig,
 };
@@ -236,6 +235,25 @@ impl SimArmConfig {
     }
 }
 
+impl SimArmConfig {
+    /// The physical side of these settings, with the links' clearance checked every
+    /// `link_check_every` plant steps.
+    pub fn world_config(&self, link_check_every: u64) -> WorldConfig {
+        WorldConfig {
+            robot: self.robot,
+            instance_seed: self.instance_seed,
+            run_seed: self.run_seed,
+            scene: self.scene.clone(),
+            q0_rad: self.q0_rad.clone(),
+            sway: self.sway,
+            skip_margin_m: self.skip_margin_m,
+            payload: self.payload,
+            load_friction: self.load_friction,
+            link_check_every,
+        }
+    }
+}
+
 /// Lowest world z of a URDF collision shape at `world_from_shape`, m (`None` for a mesh).
 fn lowest_z_m(geometry: &Geometry, world_from_shape: &Isometry3) -> Option<f64> {
     let r = world_from_shape.rotation.to_rotation_matrix();
@@ -264,7 +282,7 @@ pub fn lowest_link_z_m(chain: &Chain, q_rad: &[f64]) -> f64 {
 }
 
 /// As [`lowest_link_z_m`], with body `i` at `pose_of(i)`.
-fn lowest_link_z_at(chain: &Chain, pose_of: impl Fn(usize) -> Isometry3) -> f64 {
+pub(crate) fn lowest_link_z_at(chain: &Chain, pose_of: impl Fn(usize) -> Isometry3) -> f64 {
     let mut lowest = f64::INFINITY;
     for (i, link) in chain.links().iter().enumerate() {
         if link.collisions().is_empty() {
@@ -285,27 +303,14 @@ pub struct SimArm {
     config: SimArmConfig,
     nominal: Chain,
     limits: JointLimits,
-    plant: ArmPlant,
+    world: ArmWorld,
     controller: Controller,
-    scene: Scene,
-    ee: EeShape,
-    sway: TorsoSway,
-    gravity_world: Vector3,
     jitter: ChaCha8Rng,
-    steps: u64,
     cycle_every: u64,
-    h_secs: f64,
     next_poll_step: u64,
     last_poll_step: u64,
     drives: Vec<JointDrive>,
     tau_motor_nm: Vec<f64>,
-    load: ContactLoad,
-    /// The plant's tip pose after the last step.
-    tip: Isometry3,
-    contact: ContactWrench,
-    contact_steps: u64,
-    min_ee_clearance_m: f64,
-    min_link_clearance_m: f64,
 }
 
 impl SimArm {
@@ -356,24 +361,7 @@ impl SimArm {
                 expected: "a value in [0, half the user period)",
             });
         }
-        let mut warm = stream_rng(config.run_seed, Stream::RunThermal);
-        let instance = FrictionModel::sample(robot, config.instance_seed);
-        let drift = ThermalDrift {
-            warm_start_secs: instance.drift().warm_start_secs + warm.random_range(0.0..=1800.0),
-            ..*instance.drift()
-        };
-        let friction = instance.with_drift(drift);
-        let presliding: Vec<f64> = (0..n).map(|_| warm.random_range(-1.0..=1.0)).collect();
-        let mut plant_model = plant_chain(robot, config.instance_seed)?;
-        if let Some(p) = &config.payload {
-            plant_model = p.apply(&plant_model)?;
-        }
-        let mut plant =
-            ArmPlant::new(plant_model, armature_kg_m2(robot), friction, &config.q0_rad)?;
-        // The run starts where the previous one left the gearboxes: at rest, each joint holds a
-        // friction torque somewhere within ±Fc.
-        plant.set_presliding_state(&presliding);
-        plant.set_load_friction(&load_friction_per_joint(robot, config.load_friction));
+        let world = ArmWorld::new(config.world_config(ratio.round() as u64))?;
         let mut controller = match robot {
             RobotKind::Arx => {
                 let readout = ArxReadout::new(
@@ -407,69 +395,47 @@ impl SimArm {
                 Controller::G1(Box::new(c))
             }
         };
-        let mut scene = Scene::new(&config.scene)?;
-        let ee = EeShape::of(robot);
-        let tip = plant.chain().tool_pose(&config.q0_rad);
-        scene.set_end_effector_at(ee.shared_shape(), &ee.tip_from_shape, ee.friction, &tip)?;
-        let sway = if config.sway {
-            TorsoSway::sample(config.run_seed)
-        } else {
-            TorsoSway::none()
-        };
-        let gravity_world = Vector3::new(0.0, 0.0, -config.scene.gravity_m_s2);
         let mut drives = vec![JointDrive::ZERO; n];
+        let plant = world.plant();
         controller.drives(plant.q_rad(), plant.qd_rad_s(), &mut drives);
         let tau: Vec<f64> = drives.iter().map(|d| d.tau_nm).collect();
         controller.cycle(0.0, plant.q_rad(), plant.qd_rad_s(), &tau)?;
         let jitter = stream_rng(config.run_seed, Stream::LoopJitter);
-        let mut arm = Self {
+        Ok(Self {
             limits: nominal.limits(),
             nominal,
-            plant,
+            world,
             controller,
-            scene,
-            ee,
-            sway,
-            gravity_world,
             jitter,
-            steps: 0,
             cycle_every: ratio.round() as u64,
-            h_secs,
             next_poll_step: 0,
             last_poll_step: 0,
             drives,
             tau_motor_nm: tau,
-            load: ContactLoad::none(),
-            tip,
-            contact: ContactWrench::ZERO,
-            contact_steps: 0,
-            min_ee_clearance_m: f64::INFINITY,
-            min_link_clearance_m: f64::INFINITY,
             config,
-        };
-        arm.track_clearance(true);
-        Ok(arm)
+        })
+    }
+
+    /// The plant in its scene, with the ground truth.
+    pub fn world(&self) -> &ArmWorld {
+        &self.world
+    }
+
+    /// The plant in its scene, to add objects, grasp, release or push.
+    pub fn world_mut(&mut self) -> &mut ArmWorld {
+        &mut self.world
     }
 
     /// Adds a dynamic object to the scene (before the arm moves).
+    ///
+    /// # Errors
+    /// Bad sizes, mass or friction.
     pub fn add_object(
         &mut self,
         spec: &BoxObject,
         world_from_object: &Isometry3,
     ) -> Result<ObjectId> {
-        self.scene.add_object(spec, world_from_object)
-    }
-
-    /// Adds a dynamic object of any convex shape to the scene (see
-    /// [`Scene::add_object_with_shape`]).
-    pub fn add_object_with_shape(
-        &mut self,
-        spec: &BoxObject,
-        shape: parry3d::shape::SharedShape,
-        world_from_object: &Isometry3,
-    ) -> Result<ObjectId> {
-        self.scene
-            .add_object_with_shape(spec, shape, world_from_object)
+        self.world.add_object(spec, world_from_object)
     }
 
     /// Adds a fixed box to the scene (see [`Scene::add_fixed_object`]).
@@ -481,41 +447,7 @@ impl SimArm {
         spec: &BoxObject,
         world_from_object: &Isometry3,
     ) -> Result<ObjectId> {
-        self.scene.add_fixed_object(spec, world_from_object)
-    }
-
-    /// Sets what the gripper holds: `Some((shape, tip_from_held))` makes the held object part of
-    /// the kinematic end effector (one compound collider with the fingers), so the engine's
-    /// contact force on it acts on the plant like a finger contact; `None` leaves the fingers
-    /// alone. The held object's mass is not added to the plant (keep it light).
-    ///
-    /// # Errors
-    /// A scene failure.
-    pub fn set_held_object(
-        &mut self,
-        held: Option<(parry3d::shape::SharedShape, Isometry3)>,
-    ) -> Result<()> {
-        let fingers = self.ee.shared_shape();
-        match held {
-            None => self.scene.set_end_effector_at(
-                fingers,
-                &self.ee.tip_from_shape,
-                self.ee.friction,
-                &self.tip,
-            ),
-            Some((shape, tip_from_held)) => {
-                let parts = vec![
-                    (crate::scene::to_pose(&self.ee.tip_from_shape), fingers),
-                    (crate::scene::to_pose(&tip_from_held), shape),
-                ];
-                self.scene.set_end_effector_at(
-                    parry3d::shape::SharedShape::compound(parts),
-                    &Isometry3::identity(),
-                    self.ee.friction,
-                    &self.tip,
-                )
-            }
-        }
+        self.world.add_fixed_object(spec, world_from_object)
     }
 
     /// The configuration.
@@ -535,7 +467,7 @@ impl SimArm {
 
     /// The plant.
     pub fn plant(&self) -> &ArmPlant {
-        &self.plant
+        self.world.plant()
     }
 
     /// The control stack.
@@ -553,44 +485,39 @@ impl SimArm {
 
     /// The scene.
     pub fn scene(&self) -> &Scene {
-        &self.scene
+        self.world.scene()
     }
 
     /// The end effector's contact shape.
     pub fn ee_shape(&self) -> &EeShape {
-        &self.ee
-    }
-
-    /// The torso's sway (no sway on the ARX).
-    pub fn sway(&self) -> &TorsoSway {
-        &self.sway
+        self.world.ee_shape()
     }
 
     /// Simulated time, s.
     pub fn t_secs(&self) -> f64 {
-        self.steps as f64 * self.h_secs
+        self.world.t_secs()
     }
 
     /// The plant step, s.
     pub fn dt_secs(&self) -> f64 {
-        self.h_secs
+        self.world.dt_secs()
     }
 
     /// The time from which the last command sent acts: one plant step after the poll it
     /// answered, s. Recordings stamp commands with it, so every state recorded at or before the
     /// poll keeps the previous command.
     pub fn command_t_secs(&self) -> f64 {
-        (self.last_poll_step + 1) as f64 * self.h_secs
+        (self.last_poll_step + 1) as f64 * self.world.dt_secs()
     }
 
     /// True joint positions, rad.
     pub fn true_q_rad(&self) -> &[f64] {
-        self.plant.q_rad()
+        self.world.plant().q_rad()
     }
 
     /// True joint velocities, rad/s.
     pub fn true_qd_rad_s(&self) -> &[f64] {
-        self.plant.qd_rad_s()
+        self.world.plant().qd_rad_s()
     }
 
     /// The torque each motor produces now, N·m.
@@ -600,63 +527,31 @@ impl SimArm {
 
     /// The plant's tip pose in the world (the arm's base frame is the world frame).
     pub fn world_from_tip(&self) -> Isometry3 {
-        self.tip
+        self.world.world_from_tip()
     }
 
     /// The end effector's contact shape pose in the world.
     pub fn world_from_ee_shape(&self) -> Isometry3 {
-        self.world_from_tip() * self.ee.tip_from_shape
+        self.world.world_from_ee_shape()
     }
 
     /// The engine's contact wrench on the end effector in the last step: world frame, torque
     /// about the tip origin.
     pub fn contact_wrench(&self) -> &ContactWrench {
-        &self.contact
+        self.world.contact_wrench()
     }
 
     /// Pose of an object in the world.
+    ///
+    /// # Errors
+    /// An unknown object.
     pub fn world_from_object(&self, id: ObjectId) -> Result<Isometry3> {
-        self.scene.world_from_object(id)
-    }
-
-    /// Plant steps in which the end effector touched anything.
-    pub fn contact_steps(&self) -> u64 {
-        self.contact_steps
+        self.world.world_from_object(id)
     }
 
     /// Height of the table top, m.
     pub fn table_top_z_m(&self) -> f64 {
-        self.scene.table_top_z_m()
-    }
-
-    /// The smallest height of the end effector's shape above the table since the start, m
-    /// (negative: it went into the table, which the engine does not resist, both being
-    /// non-dynamic).
-    pub fn min_ee_clearance_m(&self) -> f64 {
-        self.min_ee_clearance_m
-    }
-
-    /// The smallest height of any moving link's collision shape above the table since the start
-    /// (checked every controller cycle), m.
-    pub fn min_link_clearance_m(&self) -> f64 {
-        self.min_link_clearance_m
-    }
-
-    /// Gravity as the plant feels it now, base frame, m/s².
-    pub fn plant_gravity(&self) -> Vector3 {
-        self.sway
-            .gravity_in_base(self.t_secs(), &self.gravity_world)
-    }
-
-    fn track_clearance(&mut self, links: bool) {
-        let top = self.scene.table_top_z_m();
-        let ee = self.ee.lowest_z_m(&self.world_from_ee_shape()) - top;
-        self.min_ee_clearance_m = self.min_ee_clearance_m.min(ee);
-        if links {
-            let plant = &self.plant;
-            let lowest = lowest_link_z_at(plant.chain(), |i| plant.link_pose(i));
-            self.min_link_clearance_m = self.min_link_clearance_m.min(lowest - top);
-        }
+        self.world.table_top_z_m()
     }
 
     /// One plant step (see the module docs).
@@ -664,68 +559,29 @@ impl SimArm {
     /// # Errors
     /// A degenerate plant matrix, or a controller failure.
     pub fn step(&mut self) -> Result<()> {
-        let gravity = self.plant_gravity();
+        let plant = self.world.plant();
         self.controller
-            .drives(self.plant.q_rad(), self.plant.qd_rad_s(), &mut self.drives);
-        self.plant
-            .step(&self.drives, &gravity, &self.load, self.h_secs)?;
-        self.steps += 1;
-        let tip = self.plant.tip_pose();
-        self.tip = tip;
-        self.scene.step_or_skip(&tip, self.config.skip_margin_m)?;
-        self.contact = self.scene.ee_contact_wrench()?;
-        self.load = if self.contact.n_points > 0 {
-            self.contact_steps += 1;
-            let mut inertia = Matrix3::zeros();
-            let mut point = Vector3::zeros();
-            let mut weight = 0.0;
-            for c in self.scene.ee_contacts()? {
-                if c.mass_kg.is_finite() {
-                    inertia += c.normal * c.normal.transpose() * c.mass_kg;
-                }
-                let w = c.normal_force_n.max(1e-9);
-                point += c.point_m * w;
-                weight += w;
-            }
-            let p_world = if weight > 0.0 {
-                point / weight
-            } else {
-                tip.translation.vector
-            };
-            ContactLoad {
-                wrench: Wrench {
-                    force_n: self.contact.force_n,
-                    torque_nm: self.contact.torque_nm,
-                },
-                inertia_kg: inertia,
-                point_in_tip_m: tip.inverse_transform_point(&p_world.into()).coords,
-            }
-        } else {
-            ContactLoad::none()
-        };
-        let cycle = self.steps.is_multiple_of(self.cycle_every);
-        if cycle {
+            .drives(plant.q_rad(), plant.qd_rad_s(), &mut self.drives);
+        self.world.step(&self.drives)?;
+        if self.cycled_last_step() {
+            let plant = self.world.plant();
             self.controller
-                .drives(self.plant.q_rad(), self.plant.qd_rad_s(), &mut self.drives);
+                .drives(plant.q_rad(), plant.qd_rad_s(), &mut self.drives);
             for (t, d) in self.tau_motor_nm.iter_mut().zip(&self.drives) {
                 *t = d.tau_nm;
             }
-            let t = self.t_secs();
-            self.controller.cycle(
-                t,
-                self.plant.q_rad(),
-                self.plant.qd_rad_s(),
-                &self.tau_motor_nm,
-            )?;
+            let t = self.world.t_secs();
+            let plant = self.world.plant();
+            self.controller
+                .cycle(t, plant.q_rad(), plant.qd_rad_s(), &self.tau_motor_nm)?;
         }
-        self.track_clearance(cycle);
         Ok(())
     }
 
     /// Whether a controller cycle ran at the end of the last step (so the latest reading is of
     /// now).
     pub fn cycled_last_step(&self) -> bool {
-        self.steps.is_multiple_of(self.cycle_every)
+        self.world.steps().is_multiple_of(self.cycle_every)
     }
 
     /// [`Arm::read_state`], calling `observe` after every plant step (for ground truth).
@@ -733,11 +589,11 @@ impl SimArm {
     /// # Errors
     /// As [`SimArm::step`].
     pub fn read_state_observed(&mut self, observe: &mut dyn FnMut(&SimArm)) -> Result<JointState> {
-        while self.steps < self.next_poll_step {
+        while self.world.steps() < self.next_poll_step {
             self.step()?;
             observe(self);
         }
-        self.last_poll_step = self.steps;
+        self.last_poll_step = self.world.steps();
         let period = self.config.user_period_secs
             + if self.config.jitter_secs > 0.0 {
                 self.jitter
@@ -745,7 +601,8 @@ impl SimArm {
             } else {
                 0.0
             };
-        self.next_poll_step = self.steps + ((period / self.h_secs).round() as u64).max(1);
+        let h = self.world.dt_secs();
+        self.next_poll_step = self.world.steps() + ((period / h).round() as u64).max(1);
         Ok(self.controller.latest().clone())
     }
 }
@@ -757,6 +614,21 @@ impl Arm for SimArm {
 
     fn nominal_period_secs(&self) -> f64 {
         self.config.user_period_secs
+    }
+
+    fn now_secs(&self) -> f64 {
+        self.t_secs()
+    }
+
+    /// Lets go of the world's grasp at once ([`ArmWorld::release_grasp`]); nothing held is not
+    /// an error.
+    fn release_grasp(&mut self) -> copre_robot::Result<()> {
+        self.world
+            .release_grasp()
+            .map(|_| ())
+            .map_err(|e| copre_robot::Error::Arm {
+                message: format!("simulator: {e}"),
+            })
     }
 
     fn read_state(&mut self) -> copre_robot::Result<JointState> {

@@ -22,12 +22,12 @@ use copre_robot::{Arm, JointCommand};
 use serde_json::json;
 
 use crate::broad::broad_path;
-use crate::ik::{IkConfig, IkSolver};
-use crate::motion::{CartesianPath, JointStreamer};
 use crate::realism::Realism;
 use crate::sdk::{ArxSdkConfig, SdkMode};
 use crate::workcell::Workcell;
 use crate::{BookStack, Error, Result, RobotKind, SceneConfig, SimArm, SimArmConfig, TipPayload};
+use copre_motion::{CartesianPath, JointStreamer};
+use copre_motion::{IkConfig, IkSolver};
 
 /// Normal force above which the end effector counts as in contact, N.
 pub const CONTACT_THRESHOLD_N: f64 = 0.01;
@@ -139,7 +139,7 @@ pub struct TrialReport {
 /// The joint configuration that holds the tool at `pose`, from the cell's seeds.
 ///
 /// # Errors
-/// [`Error::Unreachable`] if no seed converges.
+/// [`Error::Motion`] (unreachable) if no seed converges.
 pub fn start_configuration(
     cell: &Workcell,
     solver: &IkSolver,
@@ -150,11 +150,11 @@ pub fn start_configuration(
         .map(|s| s.q_rad)
         .ok_or_else(|| {
             let s = solver.solve(pose, &cell.ik_seeds[0]);
-            Error::Unreachable {
+            Error::Motion(copre_motion::Error::Unreachable {
                 what: format!("the {} start pose", cell.robot.name()),
                 position_error_m: s.position_error_m,
                 orientation_error_rad: s.orientation_error_rad,
-            }
+            })
         })
 }
 
@@ -428,10 +428,10 @@ pub fn run_trial(
     Ok(TrialReport {
         samples,
         sim_secs: arm.t_secs(),
-        contact_steps: arm.contact_steps(),
+        contact_steps: arm.world().contact_steps(),
         engine_steps: arm.scene().engine_steps(),
-        min_ee_clearance_m: arm.min_ee_clearance_m(),
-        min_link_clearance_m: arm.min_link_clearance_m(),
+        min_ee_clearance_m: arm.world().min_ee_clearance_m(),
+        min_link_clearance_m: arm.world().min_link_clearance_m(),
         push_window_secs: push_window,
         t_ref_secs: truth.t_ref,
         contact_onset_secs: truth.onset,

@@ -5,9 +5,11 @@
 //! code that runs on a real arm; the trait lives in `robot` and this bus in `sim` because the
 //! motors behind it are the simulator's: each virtual motor decodes the MIT frames it receives
 //! exactly as the firmware does ([`ArxMotor::receive_frame`]), runs the simulator's motor model
-//! on the plant ([`ArmPlant`]: the ARX L5 with ARX's inertials, armature, friction) at 1 kHz, and
-//! answers every command with a feedback frame built by the simulator's readout model
-//! ([`ArxReadout`]: hidden per-joint gain, noise, offsets, the 12-bit field). Damiao motors answer
+//! on the same plant in the same rapier scene as [`crate::SimArm`] ([`ArmWorld`]: the ARX L5 with
+//! ARX's inertials, armature, friction with its load-dependent part, the table and whatever objects
+//! a task puts there) at 1 kHz, and answers every command with a feedback frame built by the
+//! simulator's readout model ([`ArxReadout`]: hidden per-joint gain, noise of the robot's realism
+//! setting, offsets, the 12-bit field). Damiao motors answer
 //! on master id 0 with their id in D0, Encos motors on their own id, `latency_secs` after the
 //! command (0.2 ms by default; the SDK README states ~0.4 ms for a round trip).
 //!
@@ -21,6 +23,10 @@
 //! report an error code ([`VirtualArxBus::set_motor_error`]); and a push: an external wrench on
 //! the end effector ([`VirtualArxBus::set_external_wrench`]).
 //!
+//! The gripper motor lets go of what the world's grasp holds ([`ArmWorld::set_grasp`]) once it
+//! has opened [`RELEASE_OPENING_RAD`] beyond where it was when the grasp was set: a parallel
+//! gripper's fingers part and the object is free.
+//!
 //! The X5's plant is the L5's (no X5 model is shipped; the kinematics are the same and the
 //! inertials differ by a few percent, robots.md §1.7); its joints 1–3 speak the Encos frames.
 
@@ -30,23 +36,23 @@ use copre_robot::arx::frames::{DM_MASTER_ID, SpecialCommand, parse_special};
 use copre_robot::arx::{
     ArxModel, CanBus, CanFrame, GRIPPER_MOTOR, GRIPPER_MOTOR_ID, JOINT_MOTOR_IDS,
 };
-use copre_robot::math::Vector3;
 use copre_robot::motor_codec::{DmFeedback, MotorKind, pack_dm_feedback};
 use copre_robot::{Error as RobotError, Wrench};
-use rand::Rng;
 
-use crate::friction::{FrictionModel, ThermalDrift};
 use crate::motor::{ArxMotor, JointDrive};
-use crate::plant::{ArmPlant, ContactLoad};
 use crate::readout::{ArxReadout, ReadoutConfig};
-use crate::rng::{Stream, stream_rng};
-use crate::sim_arm::{armature_kg_m2, plant_chain};
-use crate::{Error, Result, RobotKind};
+use crate::world::{ArmWorld, WorldConfig};
+use crate::{Error, Result, RobotKind, SimArmConfig};
 
 /// The gripper's reflected inertia, kg·m² (J4310 rotor 1.8·10⁻⁵ × 10²) and viscous friction,
 /// N·m·s/rad (the OpenArm gripper's Fv 0.084 rounded, robots.md §3.4).
 const GRIPPER_INERTIA_KG_M2: f64 = 1.8e-3;
 const GRIPPER_VISCOUS_NM_S: f64 = 0.08;
+
+/// How far the gripper motor must open beyond its position when the grasp was set before the
+/// held object is free, rad (about 5 mm of the L5's 88 mm stroke over 5.03 rad, robots.md §1.4;
+/// an assumption: the fingers clear a held object once they part by a few millimetres).
+pub const RELEASE_OPENING_RAD: f64 = 0.3;
 
 /// Settings of a [`VirtualArxBus`].
 #[derive(Clone, Debug, PartialEq)]
@@ -63,13 +69,19 @@ pub struct VirtualArxBusConfig {
     pub gripper_q0_rad: Option<f64>,
     /// Delay from a command frame to the motor's feedback frame, s.
     pub latency_secs: f64,
-    /// The plant step, s.
-    pub h_secs: f64,
+    /// The plant in its scene: the ARX's realism defaults (noise, gearbox loss), the scene, a
+    /// payload; its `q0_rad`, seeds and step are this bus's.
+    pub world: WorldConfig,
+    /// Multiplies the readout's current-noise σ (1: the readout's own σ).
+    pub noise_scale: f64,
 }
 
 impl VirtualArxBusConfig {
-    /// An arm of `model` at `q0_rad` with a gripper at 0, 0.2 ms latency, a 1 kHz plant.
+    /// An arm of `model` at `q0_rad` with a gripper at 0, 0.2 ms latency, a 1 kHz plant on an
+    /// empty table, with the ARX's realism defaults ([`crate::realism::Realism::for_robot`]),
+    /// the same as [`SimArmConfig::new`]'s.
     pub fn new(model: ArxModel, instance_seed: u64, run_seed: u64, q0_rad: Vec<f64>) -> Self {
+        let sim = SimArmConfig::new(RobotKind::Arx, instance_seed, run_seed, q0_rad.clone());
         Self {
             model,
             instance_seed,
@@ -77,7 +89,9 @@ impl VirtualArxBusConfig {
             q0_rad,
             gripper_q0_rad: Some(0.0),
             latency_secs: 2e-4,
-            h_secs: 1e-3,
+            noise_scale: sim.noise_scale,
+            // The links' clearance every 2 ms, the SDK's cycle.
+            world: sim.world_config(2),
         }
     }
 }
@@ -99,18 +113,16 @@ struct VirtualGripper {
 }
 
 /// The virtual bus (see the module docs).
-#[derive(Clone, Debug)]
 pub struct VirtualArxBus {
     config: VirtualArxBusConfig,
-    plant: ArmPlant,
+    world: ArmWorld,
     motors: Vec<VirtualMotor>,
     gripper: Option<VirtualGripper>,
+    /// The gripper's position when the grasp was set, rad (`None`: nothing held).
+    grasped_at_rad: Option<f64>,
     readout: ArxReadout,
-    gravity: Vector3,
-    load: ContactLoad,
     drives: Vec<JointDrive>,
     t_secs: f64,
-    steps: u64,
     inbox: VecDeque<(f64, CanFrame)>,
     silent: BTreeSet<u8>,
     log: Option<Vec<(f64, CanFrame)>>,
@@ -131,42 +143,25 @@ impl VirtualArxBus {
                 got: config.q0_rad.len(),
             });
         }
-        for (name, value, ok) in [
-            ("h_secs", config.h_secs, config.h_secs > 0.0),
-            (
-                "latency_secs",
-                config.latency_secs,
-                config.latency_secs >= 0.0,
-            ),
-        ] {
-            if !(value.is_finite() && ok) {
-                return Err(Error::InvalidParameter {
-                    name,
-                    value,
-                    expected: "a finite value (> 0 for the step, ≥ 0 for the latency)",
-                });
-            }
+        if !(config.latency_secs.is_finite() && config.latency_secs >= 0.0) {
+            return Err(Error::InvalidParameter {
+                name: "latency_secs",
+                value: config.latency_secs,
+                expected: "a finite value ≥ 0",
+            });
         }
-        // The run's thermal state and the gearboxes' presliding state, as SimArm draws them.
-        let mut warm = stream_rng(config.run_seed, Stream::RunThermal);
-        let instance = FrictionModel::sample(RobotKind::Arx, config.instance_seed);
-        let drift = ThermalDrift {
-            warm_start_secs: instance.drift().warm_start_secs + warm.random_range(0.0..=1800.0),
-            ..*instance.drift()
-        };
-        let presliding: Vec<f64> = (0..6).map(|_| warm.random_range(-1.0..=1.0)).collect();
-        let mut plant = ArmPlant::new(
-            plant_chain(RobotKind::Arx, config.instance_seed)?,
-            armature_kg_m2(RobotKind::Arx),
-            instance.with_drift(drift),
-            &config.q0_rad,
-        )?;
-        plant.set_presliding_state(&presliding);
+        let world = ArmWorld::new(WorldConfig {
+            robot: RobotKind::Arx,
+            instance_seed: config.instance_seed,
+            run_seed: config.run_seed,
+            q0_rad: config.q0_rad.clone(),
+            ..config.world.clone()
+        })?;
         let kinds = config.model.joint_motors();
         let readout = ArxReadout::new(
             &kinds,
             &JOINT_MOTOR_IDS,
-            &ReadoutConfig::ARX,
+            &ReadoutConfig::ARX.with_noise_scale(config.noise_scale),
             config.instance_seed,
         )?
         .with_noise_seed(config.run_seed);
@@ -193,15 +188,13 @@ impl VirtualArxBus {
             qd_rad_s: 0.0,
         });
         Ok(Self {
-            plant,
+            world,
             motors,
             gripper,
+            grasped_at_rad: None,
             readout,
-            gravity: copre_robot::math::default_gravity(),
-            load: ContactLoad::none(),
             drives: vec![JointDrive::ZERO; 6],
             t_secs: 0.0,
-            steps: 0,
             inbox: VecDeque::new(),
             silent: BTreeSet::new(),
             log: None,
@@ -214,9 +207,27 @@ impl VirtualArxBus {
         &self.config
     }
 
-    /// The plant (true joint state, tip pose).
-    pub fn plant(&self) -> &ArmPlant {
-        &self.plant
+    /// The plant in its scene, with the ground truth.
+    pub fn world(&self) -> &ArmWorld {
+        &self.world
+    }
+
+    /// The plant in its scene, to add objects or push. A grasp set here is let go when the
+    /// gripper opens: use [`VirtualArxBus::set_grasp`].
+    pub fn world_mut(&mut self) -> &mut ArmWorld {
+        &mut self.world
+    }
+
+    /// Sets what the gripper holds (see [`ArmWorld::set_grasp`]); the gripper lets go of it when
+    /// it opens [`RELEASE_OPENING_RAD`] beyond where it is now.
+    ///
+    /// # Errors
+    /// A scene failure.
+    pub fn set_grasp(&mut self, grasp: Option<crate::world::Grasp>) -> Result<()> {
+        self.grasped_at_rad = grasp
+            .as_ref()
+            .and_then(|_| self.gripper.as_ref().map(|g| g.q_rad));
+        self.world.set_grasp(grasp)
     }
 
     /// The gripper's true position, rad (`None` without a gripper).
@@ -255,13 +266,7 @@ impl VirtualArxBus {
     /// Applies an external wrench to the end effector (world frame, about the tip origin; a
     /// push), or none.
     pub fn set_external_wrench(&mut self, wrench: Option<Wrench>) {
-        self.load = match wrench {
-            Some(w) => ContactLoad {
-                wrench: w,
-                ..ContactLoad::none()
-            },
-            None => ContactLoad::none(),
-        };
+        self.world.set_external_wrench(wrench);
     }
 
     /// Starts (or stops) logging every frame the driver sends, with its time.
@@ -297,10 +302,10 @@ impl VirtualArxBus {
 
     /// Steps the plant (and the gripper) up to `t_secs`.
     fn advance_to(&mut self, t_secs: f64) -> Result<()> {
-        let h = self.config.h_secs;
-        while (self.steps + 1) as f64 * h <= t_secs + 1e-12 {
-            let q = self.plant.q_rad().to_vec();
-            let qd = self.plant.qd_rad_s().to_vec();
+        let h = self.world.dt_secs();
+        while (self.world.steps() + 1) as f64 * h <= t_secs + 1e-12 {
+            let plant = self.world.plant();
+            let (q, qd) = (plant.q_rad(), plant.qd_rad_s());
             for (j, m) in self.motors.iter().enumerate() {
                 self.drives[j] = if m.enabled {
                     m.motor.drive(q[j] - m.zero_offset_rad, qd[j])
@@ -308,8 +313,7 @@ impl VirtualArxBus {
                     JointDrive::ZERO
                 };
             }
-            self.plant
-                .step(&self.drives, &self.gravity, &self.load, h)?;
+            self.world.step(&self.drives)?;
             if let Some(g) = &mut self.gripper {
                 let tau = if g.motor.enabled {
                     g.motor
@@ -320,8 +324,13 @@ impl VirtualArxBus {
                 };
                 g.qd_rad_s += h * (tau - GRIPPER_VISCOUS_NM_S * g.qd_rad_s) / GRIPPER_INERTIA_KG_M2;
                 g.q_rad += h * g.qd_rad_s;
+                if let Some(at) = self.grasped_at_rad
+                    && (g.q_rad - at).abs() > RELEASE_OPENING_RAD
+                {
+                    self.grasped_at_rad = None;
+                    self.world.release_grasp()?;
+                }
             }
-            self.steps += 1;
         }
         self.t_secs = self.t_secs.max(t_secs);
         Ok(())
@@ -331,8 +340,8 @@ impl VirtualArxBus {
     fn feedback(&mut self, id: u8) -> Option<CanFrame> {
         if let Some(j) = self.motors.iter().position(|m| m.id == id) {
             let m = &self.motors[j];
-            let q = self.plant.q_rad()[j] - m.zero_offset_rad;
-            let qd = self.plant.qd_rad_s()[j];
+            let q = self.world.plant().q_rad()[j] - m.zero_offset_rad;
+            let qd = self.world.plant().qd_rad_s()[j];
             let tau = if m.enabled {
                 m.motor.torque_nm(q, qd)
             } else {
@@ -375,7 +384,7 @@ impl VirtualArxBus {
 
     fn true_q(&self, id: u8) -> f64 {
         match self.motors.iter().position(|m| m.id == id) {
-            Some(j) => self.plant.q_rad()[j],
+            Some(j) => self.world.plant().q_rad()[j],
             None => self.gripper.as_ref().map_or(0.0, |g| g.q_rad),
         }
     }

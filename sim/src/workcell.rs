@@ -27,9 +27,9 @@ use copre_robot::math::{Isometry3, UnitQuaternion, Vector3};
 use nalgebra::{Matrix3, Rotation3, Translation3};
 
 use crate::controller::G1Controller;
-use crate::motion::{CartesianPath, TimeScaling};
 use crate::sdk::ArxSdkConfig;
 use crate::{BookStack, EeShape, RobotKind, SceneConfig};
+use copre_motion::{CartesianPath, TimeScaling};
 
 /// The pushing speeds of the paper, m/s.
 pub const PUSH_SPEEDS_M_S: [f64; 3] = [0.02, 0.04, 0.06];

@@ -11,13 +11,14 @@ mod cmd_import;
 mod cmd_log;
 mod cmd_model;
 mod cmd_sim;
-mod demo;
 mod logs_bench;
 mod report;
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use copre_tasks::app;
+pub use copre_tasks::{UsageError, usage};
 
 /// copre: weak-contact detection from joint signals, and contact-guided manipulation.
 #[derive(Debug, Parser)]
@@ -56,27 +57,12 @@ enum Command {
     Ablate(cmd_ablate::AblateArgs),
     /// Event recall, latency and FA_t of a model on labelled logs.
     Eval(cmd_eval::EvalArgs),
-    /// Contact-guided placement of a carried block near a cup the robot cannot see.
-    Place(demo::PlaceArgs),
-    /// Contact-guided insertion of a held book into a gap between standing books.
-    InsertBook(demo::InsertArgs),
-}
-
-/// An error that is the user's to fix (bad arguments or a bad input file): exit code 2.
-#[derive(Debug)]
-pub struct UsageError(pub anyhow::Error);
-
-impl std::fmt::Display for UsageError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{:#}", self.0)
-    }
-}
-
-impl std::error::Error for UsageError {}
-
-/// Wraps an error as a [`UsageError`] so that `main` exits with code 2.
-pub fn usage(e: impl Into<anyhow::Error>) -> anyhow::Error {
-    anyhow::Error::new(UsageError(e.into()))
+    /// Contact-guided placement of a carried block near a cup the robot cannot see (the same
+    /// as `tasks place`, the manipulation application's command).
+    Place(app::PlaceArgs),
+    /// Contact-guided insertion of a held book into a gap between standing books (the same as
+    /// `tasks insert-book`).
+    InsertBook(app::InsertArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -92,24 +78,13 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Benchmark(a) => cmd_benchmark::run(a),
         Command::Ablate(a) => cmd_ablate::run(a),
         Command::Eval(a) => cmd_eval::run(a),
-        Command::Place(a) => demo::place(a),
-        Command::InsertBook(a) => demo::insert_book(a),
+        Command::Place(a) => app::place(a),
+        Command::InsertBook(a) => app::insert_book(a),
     }
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    match run(cli) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            if e.downcast_ref::<UsageError>().is_some() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
-        }
-    }
+    copre_tasks::exit_code(run(Cli::parse()))
 }
 
 #[cfg(test)]

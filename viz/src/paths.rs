@@ -24,6 +24,8 @@ pub const DETECTOR_SCORE: &str = "detector/normalized_score";
 pub const DETECTOR_THRESHOLD: &str = "detector/threshold";
 /// Text events (state changes, contacts, results).
 pub const EVENTS: &str = "events";
+/// The arm's signals as its driver reports them (one scalar series per signal and joint).
+pub const SIGNALS: &str = "signals";
 
 /// The time line in simulated (or robot) seconds.
 pub const TIME_SECS: &str = "sim_time";

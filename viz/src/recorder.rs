@@ -382,6 +382,20 @@ impl EpisodeRecorder {
         Ok(())
     }
 
+    /// Logs one value of the arm's signal `name` (a path under `/signals`, e.g.
+    /// `tau_nm/joint2` or `driver/missed_deadlines`). Non-finite values are logged as they are:
+    /// a broken signal is what the plot must show.
+    ///
+    /// # Errors
+    /// [`Error::Rerun`].
+    pub fn log_signal(&self, name: &str, value: f64) -> Result<()> {
+        self.rec.log(
+            format!("{}/{name}", paths::SIGNALS),
+            &Scalars::single(value),
+        )?;
+        Ok(())
+    }
+
     fn log_event(&self, text: &str, level: &str) -> Result<()> {
         self.rec
             .log(paths::EVENTS, &TextLog::new(text).with_level(level))?;

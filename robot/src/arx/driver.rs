@@ -60,6 +60,12 @@ pub struct ArxDriverConfig {
     pub gripper: bool,
     /// The gripper's gains `(kp, kd)`.
     pub gripper_gains: (f64, f64),
+    /// The gripper motor's position when fully open, rad (arx5-sdk `gripper_open_readout`:
+    /// 5.03 on the L5 and the older X5, robots.md §1.4; negative on the newer reversed grippers).
+    pub gripper_open_rad: f64,
+    /// The fastest the gripper's setpoint moves toward its target, rad/s (the SDK's
+    /// `gripper_vel_max`, 0.3 m/s of the 0.088 m stroke over 5.03 rad: 17.1 rad/s).
+    pub gripper_speed_rad_s: f64,
     /// How long [`ArxDriver::connect`] waits for every motor's first feedback, s.
     pub connect_timeout_secs: f64,
 }
@@ -77,6 +83,8 @@ impl ArxDriverConfig {
             max_missed_cycles: 5,
             gripper: true,
             gripper_gains: GRIPPER_DEFAULT_GAINS,
+            gripper_open_rad: 5.03,
+            gripper_speed_rad_s: 0.3 / 0.088 * 5.03,
             connect_timeout_secs: 0.1,
         }
     }
@@ -146,6 +154,8 @@ pub struct ArxDriver<B: CanBus> {
     sdk: ArxSdk,
     motors: Vec<MotorSlot>,
     gripper_target_rad: f64,
+    /// The gripper's setpoint, moving toward the target at `gripper_speed_rad_s`.
+    gripper_setpoint_rad: f64,
     gripper_over_cnt: u32,
     latest: JointState,
     cycles_per_sample: usize,
@@ -265,6 +275,7 @@ impl<B: CanBus> ArxDriver<B> {
             sdk,
             motors,
             gripper_target_rad,
+            gripper_setpoint_rad: gripper_target_rad,
             gripper_over_cnt: 0,
             latest: JointState {
                 t_secs: 0.0,
@@ -492,13 +503,21 @@ impl<B: CanBus> ArxDriver<B> {
             }
         }
         match self.sdk.mode() {
-            SdkMode::Control => MitSetpoint {
-                q_rad: self.gripper_target_rad,
-                qd_rad_s: 0.0,
-                kp,
-                kd,
-                tau_ff_nm: 0.0,
-            },
+            SdkMode::Control => {
+                // The setpoint moves toward the target no faster than the SDK allows, with the
+                // speed as the velocity setpoint while it moves.
+                let step = self.config.gripper_speed_rad_s.max(0.0) * self.config.sdk.dt_secs;
+                let gap = self.gripper_target_rad - self.gripper_setpoint_rad;
+                let moved = gap.clamp(-step, step);
+                self.gripper_setpoint_rad += moved;
+                MitSetpoint {
+                    q_rad: self.gripper_setpoint_rad,
+                    qd_rad_s: moved / self.config.sdk.dt_secs,
+                    kp,
+                    kd,
+                    tau_ff_nm: 0.0,
+                }
+            }
             SdkMode::Damping(_) => MitSetpoint {
                 q_rad: fb.map_or(0.0, |f| f.q_rad),
                 kd,
@@ -558,6 +577,23 @@ impl<B: CanBus> Arm for ArxDriver<B> {
 
     fn nominal_period_secs(&self) -> f64 {
         self.config.sample_period_secs
+    }
+
+    fn now_secs(&self) -> f64 {
+        self.bus.now_secs()
+    }
+
+    /// Sets the gripper motor's target to [`ArxDriverConfig::gripper_open_rad`]; the SDK loop
+    /// drives it there over the next cycles.
+    fn release_grasp(&mut self) -> Result<()> {
+        if !self.config.gripper {
+            return Err(Error::Arm {
+                message: "the ARX driver runs without its gripper (ArxDriverConfig::gripper)"
+                    .into(),
+            });
+        }
+        self.gripper_target_rad = self.config.gripper_open_rad;
+        Ok(())
     }
 
     fn read_state(&mut self) -> Result<JointState> {

@@ -2,8 +2,8 @@
 //! over-current protection, through the whole loop (plant, motors, controller, engine, readout,
 //! user loop).
 
+use copre_motion::{IkConfig, IkSolver};
 use copre_robot::{Arm, JointCommand};
-use copre_sim::ik::{IkConfig, IkSolver};
 use copre_sim::sdk::{DampingCause, SdkMode};
 use copre_sim::trial::{TrialKind, TrialSpec, run_trial, start_configuration};
 use copre_sim::workcell::Workcell;

@@ -58,7 +58,7 @@ fn driver_holds_a_pose_over_the_virtual_bus() {
         assert_eq!(report.replies, 7, "{model:?}");
         assert!(arm.bus().is_enabled(8));
         // The true plant agrees with the reading to the readout's quantisation.
-        let truth = arm.bus().plant().q_rad().to_vec();
+        let truth = arm.bus().world().plant().q_rad().to_vec();
         for (t, r) in truth.iter().zip(&arm.latest().q_rad) {
             assert!(
                 (t - r).abs() < 2e-3,
@@ -206,9 +206,16 @@ fn out_of_limit_commands_are_refused_and_not_sent() {
 /// The gripper held 5 rad away from where it is saturates its torque (kp 5 × 5 rad = 25 field
 /// units, clamped at 18 → 7.6 N·m read, above 1.5 N·m): the SDK's over-current rule damps the
 /// arm after more than 20 consecutive cycles over the limit (the reading lags its cycle by one).
+/// The driver's gripper speed limit is lifted here so that the target jumps at once.
 #[test]
 fn gripper_over_current_damps_after_20_cycles() {
-    let mut arm = driver(ArxModel::L5, &Q0);
+    let bus =
+        VirtualArxBus::new(VirtualArxBusConfig::new(ArxModel::L5, 3, 4, Q0.to_vec())).unwrap();
+    let config = ArxDriverConfig {
+        gripper_speed_rad_s: f64::INFINITY,
+        ..ArxDriverConfig::new(ArxModel::L5)
+    };
+    let mut arm = ArxDriver::connect(bus, models::arx_l5().unwrap(), config).unwrap();
     arm.send_command(&hold(&Q0)).unwrap();
     arm.cycle().unwrap();
     arm.set_gripper_target(5.0);
@@ -225,6 +232,23 @@ fn gripper_over_current_damps_after_20_cycles() {
         arm.mode(),
         SdkMode::Damping(DampingCause::OverCurrent { joint: 6 })
     );
+}
+
+/// Opening the gripper to let go of a grasp goes at the SDK's gripper speed: no over-current, the
+/// arm stays in control, and the gripper reaches the open position.
+#[test]
+fn releasing_a_grasp_opens_the_gripper_without_tripping_the_arm() {
+    let mut arm = driver(ArxModel::L5, &Q0);
+    arm.send_command(&hold(&Q0)).unwrap();
+    arm.read_state().unwrap();
+    arm.release_grasp().unwrap();
+    while arm.latest().t_secs < 1.0 {
+        arm.read_state().unwrap();
+        arm.send_command(&hold(&Q0)).unwrap();
+    }
+    assert_eq!(arm.mode(), SdkMode::Control);
+    let g = arm.gripper().unwrap();
+    assert!((g.q_rad - 5.03).abs() < 0.1, "{g:?}");
 }
 
 /// A motor that never answers makes `connect` fail naming it; a missing interface names the

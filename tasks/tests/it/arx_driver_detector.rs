@@ -5,11 +5,11 @@
 //! damps the arm.
 
 use copre_detector::{Decision, ModelArtifact, StreamingDetector};
+use copre_motion::{IkConfig, IkSolver};
 use copre_robot::arx::{ArxDriver, ArxDriverConfig, ArxModel, DampingCause, SdkMode};
 use copre_robot::math::Vector3;
 use copre_robot::{Arm, JointCommand, Sample, Wrench, models};
 use copre_sim::RobotKind;
-use copre_sim::ik::{IkConfig, IkSolver};
 use copre_sim::trial::start_configuration;
 use copre_sim::virtual_bus::{VirtualArxBus, VirtualArxBusConfig};
 use copre_sim::workcell::Workcell;

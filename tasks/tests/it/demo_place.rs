@@ -1,14 +1,14 @@
-//! `copre place --scene cup` and `copre insert-book` end to end, headless, with the shipped ARX
-//! model (`models/arx-copre/`, the default): the detector stops the arm at the cup or at a
-//! neighbouring book's spine, the arm retreats and a retry succeeds; without a detector the cup
-//! tips and the book jams; the same seed gives the same summary; contact-free episodes raise no
-//! alarm.
+//! `tasks place --scene cup` and `tasks insert-book` end to end, headless, with the shipped ARX
+//! model (compiled into the binary): the detector stops the arm at the cup or at a neighbouring
+//! book's spine, the arm retreats and a retry succeeds; without a detector the cup tips and the
+//! book jams; the same seed gives the same summary; contact-free episodes raise no alarm; the
+//! binary runs from any folder; `copre place` is the same command.
 
 #![allow(clippy::unwrap_used)]
 
 use std::process::Output;
 
-use super::{copre, text};
+use super::{copre, tasks, tasks_in, text};
 
 /// The value of `key: value` in a summary.
 fn field<'a>(summary: &'a str, key: &str) -> &'a str {
@@ -35,7 +35,7 @@ fn number(summary: &str, key: &str) -> f64 {
 fn copre_stops_at_the_cup_retreats_and_places_beside_it() {
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("cup.rrd");
-    let out = copre(&[
+    let out = tasks(&[
         "place",
         "--scene",
         "cup",
@@ -111,7 +111,7 @@ fn rrd_has_entities(rrd: &std::path::Path, entities: &[&str]) {
 /// over before the ARX had load-dependent friction).
 #[test]
 fn without_a_detector_the_arm_pushes_the_cup_over_the_bound() {
-    let out = copre(&[
+    let out = tasks(&[
         "place",
         "--scene",
         "cup",
@@ -136,11 +136,28 @@ fn the_same_seed_gives_the_same_summary() {
             .join("\n")
     };
     for cmd in ["place", "insert-book"] {
-        let a = copre(&[cmd, "--seed", "3"]);
-        let b = copre(&[cmd, "--seed", "3"]);
+        let a = tasks(&[cmd, "--seed", "3"]);
+        let b = tasks(&[cmd, "--seed", "3"]);
         assert_eq!(strip(&a), strip(&b));
         assert!(strip(&a).contains("attempts: "), "{}", both(&a));
+        // `copre place` is the same command.
+        let c = copre(&[cmd, "--seed", "3"]);
+        assert_eq!(strip(&a), strip(&c));
     }
+}
+
+/// An installed `tasks` runs from any folder: the shipped models are compiled in.
+#[test]
+fn tasks_place_runs_from_a_folder_outside_the_repository() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tasks_in(
+        Some(dir.path()),
+        &["place", "--scene", "cup", "--nominal-scene", "--seed", "1"],
+    );
+    let s = both(&out);
+    assert_eq!(out.status.code(), Some(0), "{s}");
+    assert_eq!(field(&s, "success"), "true", "{s}");
+    assert!(field(&s, "contacts").parse::<usize>().unwrap() >= 1, "{s}");
 }
 
 #[test]
@@ -149,7 +166,7 @@ fn copre_finds_the_gap_after_touching_a_neighbour() {
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("books.rrd");
     let mcap = dir.path().join("books.mcap");
-    let out = copre(&[
+    let out = tasks(&[
         "insert-book",
         "--gap-offset-mm",
         "7",
@@ -181,7 +198,7 @@ fn copre_finds_the_gap_after_touching_a_neighbour() {
     assert!(number(&s, "books tilt") < 10.0, "{s}");
     assert!(number(&s, "peak contact force") < 5.0, "{s}");
     // Without a detector the same insertion jams against the spine and pushes hard.
-    let out = copre(&[
+    let out = tasks(&[
         "insert-book",
         "--gap-offset-mm",
         "7",
@@ -200,7 +217,7 @@ fn copre_finds_the_gap_after_touching_a_neighbour() {
 #[test]
 fn contact_free_episodes_raise_no_alarm_and_trials_make_a_table() {
     for cmd in ["place", "insert-book"] {
-        let out = copre(&[cmd, "--scene", "free", "--trials", "4", "--seed", "5000"]);
+        let out = tasks(&[cmd, "--scene", "free", "--trials", "4", "--seed", "5000"]);
         let s = both(&out);
         assert_eq!(out.status.code(), Some(0), "{s}");
         // One attempt each: no false alarm stopped an approach.
@@ -210,23 +227,34 @@ fn contact_free_episodes_raise_no_alarm_and_trials_make_a_table() {
             .unwrap_or_else(|| panic!("{s}"));
         let cols: Vec<&str> = row.split('|').map(str::trim).collect();
         assert_eq!(cols[2], "4", "{row}");
-        assert_eq!(cols[3], "100 %", "{row}");
-        assert_eq!(cols[5], "1.00", "{row}");
+        assert_eq!(cols[3], "100.0 %", "{row}");
+        assert_eq!(cols[4], "51.0–100.0 %", "{row}");
+        assert_eq!(cols[6], "1.00", "{row}");
     }
-    let out = copre(&["place", "--trials", "2", "--detector", "copre,none"]);
+    // The table is the result: it exits 0 although `none` fails every scene. Each detector gets
+    // its own model folder.
+    let out = tasks(&[
+        "place",
+        "--trials",
+        "2",
+        "--detector",
+        "copre,none",
+        "--model",
+        "copre=models/arx-copre",
+    ]);
     let s = both(&out);
-    assert_eq!(out.status.code(), Some(1), "none fails: {s}");
-    assert!(s.contains("| copre | 2 | 100 % | 0 % |"), "{s}");
-    assert!(s.contains("| none | 2 | 0 % |"), "{s}");
+    assert_eq!(out.status.code(), Some(0), "{s}");
+    assert!(s.contains("| copre | 2 | 100.0 % |"), "{s}");
+    assert!(s.contains("| none | 2 | 0.0 % |"), "{s}");
 }
 
 #[test]
 fn bad_flags_and_folders_exit_2() {
     // The CoPRE folder is not a `next` model.
-    let out = copre(&["place", "--detector", "next", "--model", "models/arx-copre"]);
+    let out = tasks(&["place", "--detector", "next", "--model", "models/arx-copre"]);
     assert_eq!(out.status.code(), Some(2), "{}", both(&out));
     assert!(both(&out).contains("method"), "{}", both(&out));
-    let out = copre(&["place", "--model", "/nonexistent/model"]);
+    let out = tasks(&["place", "--model", "/nonexistent/model"]);
     assert_eq!(out.status.code(), Some(2), "{}", both(&out));
     assert!(both(&out).contains("/nonexistent/model"), "{}", both(&out));
     for args in [
@@ -244,8 +272,12 @@ fn bad_flags_and_folders_exit_2() {
             "--model",
             "models/arx-copre",
         ],
+        &["place", "--model", "gru=models/arx-copre"],
+        &["place", "--arm", "arx"],
+        &["place", "--can", "can0"],
+        &["place", "--arm", "arx", "--can", "copre-no-such-can9"],
     ] {
-        let out = copre(args);
+        let out = tasks(args);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", both(&out));
     }
 }

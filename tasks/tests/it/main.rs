@@ -1,4 +1,4 @@
-//! Integration tests of the `copre` binary, run as a user would run it.
+//! Integration tests of the `copre` and `tasks` binaries, run as a user would run them.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -10,6 +10,20 @@ fn copre(args: &[&str]) -> Output {
         .current_dir(root)
         .output()
         .expect("the copre binary runs")
+}
+
+/// Runs `tasks ARGS` in `dir` (the repository root when `None`).
+fn tasks_in(dir: Option<&Path>, args: &[&str]) -> Output {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    Command::new(env!("CARGO_BIN_EXE_tasks"))
+        .args(args)
+        .current_dir(dir.unwrap_or(&root))
+        .output()
+        .expect("the tasks binary runs")
+}
+
+fn tasks(args: &[&str]) -> Output {
+    tasks_in(None, args)
 }
 
 fn text(out: &[u8]) -> String {

@@ -1,5 +1,5 @@
 //! Damped-least-squares inverse kinematics on a [`Chain`]: turns the Cartesian paths of the
-//! motions into joint commands that respect the joint limits.
+//! motions into joint commands that respect the joints' position and speed limits.
 //!
 //! # Method
 //! Each iteration linearises the tool pose at `q`: the error is `e = [p* − p; w·log(R* Rᵀ)]`
@@ -10,6 +10,15 @@
 //! result clamped into the limits shrunk by [`IkConfig::limit_margin_rad`], so an unreachable
 //! target ends at the limit rather than beyond it (the solution then reports its residual).
 //! Warm-started from the previous command along a path, two or three iterations suffice.
+//! Joint speeds ([`IkSolver::joint_velocity`]) are clamped to the URDF's speed limits scaled by
+//! [`IkConfig::velocity_limit_fraction`]; [`IkSolver::speed_limits_rad_s`] gives the bounds a
+//! streamed path must keep ([`crate::JointStreamer`] refuses a step beyond them).
+//!
+//! # Why this solver and not a QP
+//! The planner had a second solver, a differential-IK quadratic program (clarabel) with the same
+//! limits. Measured side by side on the demos' poses it needed hundreds of QP steps to converge
+//! where this one needs two or three Newton iterations, so it was removed (see
+//! `ARCHITECTURE.md`).
 
 use copre_robot::Chain;
 use copre_robot::math::{DMatrix, DVector, Isometry3, Vector3};
@@ -33,6 +42,10 @@ pub struct IkConfig {
     pub limit_margin_rad: f64,
     /// Gain of the null-space pull towards the posture (per iteration, 0 = none).
     pub posture_gain: f64,
+    /// Fraction of each joint's URDF speed limit the streamed motion may use, in (0, 1].
+    pub velocity_limit_fraction: f64,
+    /// Speed limit of joints whose URDF gives none (infinite or zero), rad/s.
+    pub fallback_velocity_rad_s: f64,
 }
 
 impl Default for IkConfig {
@@ -46,6 +59,8 @@ impl Default for IkConfig {
             max_step_rad: 0.2,
             limit_margin_rad: 0.02,
             posture_gain: 0.1,
+            velocity_limit_fraction: 1.0,
+            fallback_velocity_rad_s: 2.0,
         }
     }
 }
@@ -76,6 +91,7 @@ pub struct IkSolver {
     chain: Chain,
     lower_rad: Vec<f64>,
     upper_rad: Vec<f64>,
+    speed_rad_s: Vec<f64>,
     posture_rad: Option<Vec<f64>>,
     config: IkConfig,
 }
@@ -94,10 +110,23 @@ impl IkSolver {
         let m = config.limit_margin_rad.max(0.0);
         let lower_rad = limits.joints.iter().map(|j| j.lower_rad + m).collect();
         let upper_rad = limits.joints.iter().map(|j| j.upper_rad - m).collect();
+        let fraction = config.velocity_limit_fraction.clamp(f64::MIN_POSITIVE, 1.0);
+        let speed_rad_s = limits
+            .joints
+            .iter()
+            .map(|j| {
+                if j.velocity_rad_s.is_finite() && j.velocity_rad_s > 0.0 {
+                    fraction * j.velocity_rad_s
+                } else {
+                    config.fallback_velocity_rad_s
+                }
+            })
+            .collect();
         Self {
             chain: chain.clone(),
             lower_rad,
             upper_rad,
+            speed_rad_s,
             posture_rad: None,
             config,
         }
@@ -117,6 +146,11 @@ impl IkSolver {
     /// The settings.
     pub fn config(&self) -> &IkConfig {
         &self.config
+    }
+
+    /// The joints' speed bounds, rad/s (the URDF's limits × [`IkConfig::velocity_limit_fraction`]).
+    pub fn speed_limits_rad_s(&self) -> &[f64] {
+        &self.speed_rad_s
     }
 
     /// Clamps `q` into the solver's (shrunk) limits.
@@ -199,7 +233,7 @@ impl IkSolver {
     }
 
     /// Joint velocities (rad/s) that move the tool with `linear_m_s` and `angular_rad_s`
-    /// (base frame) at `q`, by the same damped pseudo-inverse.
+    /// (base frame) at `q`, by the same damped pseudo-inverse, each clamped to its speed bound.
     pub fn joint_velocity(
         &self,
         q: &[f64],
@@ -216,7 +250,11 @@ impl IkSolver {
             w * angular_rad_s.y,
             w * angular_rad_s.z,
         ]);
-        (self.damped_pinv(&jw) * v).iter().copied().collect()
+        (self.damped_pinv(&jw) * v)
+            .iter()
+            .zip(&self.speed_rad_s)
+            .map(|(x, lim)| x.clamp(-lim, *lim))
+            .collect()
     }
 
     /// Solves from each of `seeds` and keeps the solution that converged (within `tolerance_m`,

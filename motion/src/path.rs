@@ -1,5 +1,4 @@
-//! Cartesian paths of the tool (the arm's tip frame, base frame coordinates) and the user loop
-//! that turns them into streamed joint commands by inverse kinematics.
+//! Cartesian paths of the tool (the arm's tip frame, base frame coordinates).
 //!
 //! A [`CartesianPath`] is a sequence of segments from pose to pose, each with a time scaling:
 //! minimum jerk (`10τ³ − 15τ⁴ + 6τ⁵`, rest to rest) for free moves, or a trapezoid (constant
@@ -8,11 +7,7 @@
 //! push end) label instants for the ground truth.
 
 use copre_robot::math::{Isometry3, Vector3};
-use copre_robot::{JointCommand, JointLimits};
 use nalgebra::Translation3;
-
-use crate::ik::IkSolver;
-use crate::{Error, Result};
 
 /// How a segment moves along its way.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -192,82 +187,6 @@ impl CartesianPath {
         let dp = seg.to.translation.vector - seg.from.translation.vector;
         let dr = (seg.to.rotation * seg.from.rotation.inverse()).scaled_axis();
         (dp * ds, dr * ds)
-    }
-}
-
-/// The user loop's command generator: inverse kinematics of a path, warm-started from the
-/// previous command, with the velocity feed-forward from the path's twist.
-#[derive(Clone, Debug)]
-pub struct JointStreamer {
-    solver: IkSolver,
-    q_rad: Vec<f64>,
-    kp: Vec<f64>,
-    kd: Vec<f64>,
-    lead_secs: f64,
-    limits: JointLimits,
-    tolerance_m: f64,
-    tolerance_rad: f64,
-}
-
-impl JointStreamer {
-    /// A streamer solving with `solver` from `q_start_rad`, sending gains `kp`, `kd`, and
-    /// commanding the path's pose `lead_secs` ahead of the time it is called at (ARX: one user
-    /// period, the SDK's interpolation horizon; G1: half a period, centring the held command).
-    pub fn new(
-        solver: IkSolver,
-        q_start_rad: &[f64],
-        kp: Vec<f64>,
-        kd: Vec<f64>,
-        lead_secs: f64,
-    ) -> Self {
-        let limits = solver.chain().limits();
-        Self {
-            solver,
-            q_rad: q_start_rad.to_vec(),
-            kp,
-            kd,
-            lead_secs,
-            limits,
-            tolerance_m: 1e-4,
-            tolerance_rad: 1e-3,
-        }
-    }
-
-    /// The last commanded position, rad.
-    pub fn q_rad(&self) -> &[f64] {
-        &self.q_rad
-    }
-
-    /// The command for `path` at `t_secs`.
-    ///
-    /// # Errors
-    /// [`Error::Unreachable`] if the inverse kinematics does not reach the path's pose within
-    /// 0.1 mm and 1 mrad.
-    pub fn command(&mut self, path: &CartesianPath, t_secs: f64) -> Result<JointCommand> {
-        let t = t_secs + self.lead_secs;
-        let target = path.pose_at(t);
-        let sol = self.solver.solve(&target, &self.q_rad);
-        if !sol.within(self.tolerance_m, self.tolerance_rad) {
-            return Err(Error::Unreachable {
-                what: format!("the path's pose at {t:.3} s"),
-                position_error_m: sol.position_error_m,
-                orientation_error_rad: sol.orientation_error_rad,
-            });
-        }
-        let (v, w) = path.velocity_at(t);
-        let mut qd = self.solver.joint_velocity(&sol.q_rad, &v, &w);
-        for (x, lim) in qd.iter_mut().zip(&self.limits.joints) {
-            *x = x.clamp(-lim.velocity_rad_s, lim.velocity_rad_s);
-        }
-        self.q_rad = sol.q_rad;
-        let n = self.q_rad.len();
-        Ok(JointCommand {
-            q_rad: self.q_rad.clone(),
-            qd_rad_s: qd,
-            tau_ff_nm: vec![0.0; n],
-            kp: self.kp.clone(),
-            kd: self.kd.clone(),
-        })
     }
 }
 

@@ -1,0 +1,360 @@
+//! Contact-guided insertion: push a held book into a gap between standing books whose position
+//! the robot knows only to within about a centimetre.
+//!
+//! One attempt: a free transfer to the pre-insertion pose (the book's front
+//! [`InsertTask::pre_insert_m`] before the spines, at the candidate's lateral offset), a settle,
+//! a small guarded correction that puts the *measured* tool pose on the candidate's line (the
+//! gearboxes' friction leaves a soft position loop millimetres short of its command), then the
+//! guarded push along +x to depth. A confirmed contact stops the arm; it retreats along the path
+//! it came, the belief takes the contact and the contact-free path, and the planner ranks the
+//! remaining lateral offsets. A push that ends short of its depth by the measured tool pose (the
+//! book jammed against a spine, no detector to say so) aborts the task.
+
+use copre_belief::{BeliefConfig, BeliefGrid, GridConfig, RigidGeometry};
+use copre_detector::StreamingDetector;
+use copre_planner::candidates::{InsertionConfig, insertion_poses};
+use copre_planner::primitives::PrimitiveConfig;
+use copre_planner::rank::RankConfig;
+use copre_planner::{
+    Candidate, Event, MotionPrimitive, RetryMachine, RetryPolicy, State, TaskKind,
+};
+use copre_robot::Arm;
+use copre_robot::math::{Isometry3, UnitQuaternion, Vector3};
+use rand::{Rng as _, SeedableRng as _};
+use rand_chacha::ChaCha8Rng;
+
+use crate::attempts::Attempts;
+use crate::episode::{ArmSetup, Episode, Outcome};
+use crate::held::HeldObject;
+use crate::observer::{LoopEvent, Observer};
+use crate::place::on_motion;
+use crate::report::{EpisodeReport, LoopSettings, start_and_warm_up};
+use crate::{Error, Result};
+
+/// What the robot believes about the insertion: where the gap is, where the spines are, what it
+/// holds and how it moves. Nothing about where the gap really is.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InsertTask {
+    /// Where the gap's centre is believed to be, world y, m.
+    pub believed_gap_y_m: f64,
+    /// x of the standing books' front faces (their spines), m.
+    pub front_x_m: f64,
+    /// How far past the spines the held book's front must go, m.
+    pub insert_depth_m: f64,
+    /// Height of the table top, world z, m.
+    pub table_top_z_m: f64,
+    /// Height of the held book's bottom above the table while inserting, m.
+    pub clearance_m: f64,
+    /// The held book (x along the insertion, y its thickness, z up).
+    pub held: HeldObject,
+    /// Orientation of the tool while inserting (the fingers pointing down).
+    pub tool_rotation: UnitQuaternion,
+    /// Where each insertion starts: the held book's front this far before the spines, m.
+    pub pre_insert_m: f64,
+    /// The lateral offsets tried, m (the first is tried first).
+    pub lateral_offsets_m: Vec<f64>,
+    /// Speeds of the motions (transfer, insert, retreat, depart), m/s; the retreat's distance.
+    pub primitives: PrimitiveConfig,
+    /// How long the arm settles at the pre-insertion pose before it reads where its tool is, s.
+    pub settle_secs: f64,
+    /// Largest position correction applied from the measured tool pose, m (a larger error is
+    /// left as it is: something other than friction is wrong).
+    pub max_correction_m: f64,
+    /// Speed of the correcting move, m/s.
+    pub correct_speed_m_s: f64,
+    /// A push that ends more than this short of its depth has jammed, m.
+    pub depth_tolerance_m: f64,
+    /// How high the tool lifts after the release, m.
+    pub depart_m: f64,
+}
+
+/// The slot frame of the planner's insertion candidates: x across the row (world +y, the
+/// lateral offsets), z up, at the held book's fully inserted centre.
+fn slot_rotation() -> UnitQuaternion {
+    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2)
+}
+
+impl InsertTask {
+    /// The held book's centre height while inserting, world z, m.
+    pub fn held_center_z_m(&self) -> f64 {
+        self.table_top_z_m + self.clearance_m + self.held.half_extents_m[2]
+    }
+
+    /// The held book's centre, fully inserted into the gap where it is believed, world.
+    pub fn believed_inserted_center_m(&self) -> Vector3 {
+        Vector3::new(
+            self.front_x_m + self.insert_depth_m - self.held.half_extents_m[0],
+            self.believed_gap_y_m,
+            self.held_center_z_m(),
+        )
+    }
+
+    /// x of the held book's centre at the pre-insertion pose, m.
+    fn pre_x_m(&self) -> f64 {
+        self.front_x_m - self.pre_insert_m - self.held.half_extents_m[0]
+    }
+
+    /// Where the arm starts: 3 cm before the pre-insertion pose and 2 cm above it, in line with
+    /// the believed gap.
+    pub fn start_tip(&self) -> Isometry3 {
+        let c = self.believed_inserted_center_m();
+        self.held.tip_for(
+            &self.tool_rotation,
+            &Vector3::new(self.pre_x_m() - 0.03, c.y, c.z + 0.02),
+        )
+    }
+
+    /// The held book's pose at candidate `c` with its centre at `x_m`.
+    fn book_pose(&self, c: &Candidate, x_m: f64) -> Isometry3 {
+        let w = c.world_from_target * slot_rotation().inverse();
+        let mut t = w.translation.vector;
+        t.x = x_m;
+        Isometry3::from_parts(t.into(), w.rotation)
+    }
+
+    /// The tool pose with the held book at candidate `c`, its centre at `x_m`.
+    fn tip_at(&self, c: &Candidate, x_m: f64) -> Isometry3 {
+        let p = self.book_pose(c, x_m).translation.vector;
+        self.held.tip_for(&self.tool_rotation, &p)
+    }
+
+    fn check(&self) -> Result<()> {
+        for (field, v) in [
+            ("believed_gap_y_m", self.believed_gap_y_m),
+            ("front_x_m", self.front_x_m),
+            ("insert_depth_m", self.insert_depth_m),
+            ("table_top_z_m", self.table_top_z_m),
+            ("clearance_m", self.clearance_m),
+            ("pre_insert_m", self.pre_insert_m),
+            ("settle_secs", self.settle_secs),
+            ("max_correction_m", self.max_correction_m),
+            ("correct_speed_m_s", self.correct_speed_m_s),
+            ("depth_tolerance_m", self.depth_tolerance_m),
+            ("depart_m", self.depart_m),
+        ] {
+            if !v.is_finite() {
+                return Err(Error::InvalidTask {
+                    field,
+                    problem: format!("is {v}, expected a finite value"),
+                });
+            }
+        }
+        if self.lateral_offsets_m.is_empty() {
+            return Err(Error::InvalidTask {
+                field: "lateral_offsets_m",
+                problem: "is empty, expected at least one offset".into(),
+            });
+        }
+        self.held.check()?;
+        self.primitives.validate()?;
+        Ok(())
+    }
+
+    /// The belief's region: the shelf's front around the believed gap, 5 mm cells.
+    fn belief(&self) -> Result<BeliefGrid> {
+        let c = self.believed_inserted_center_m();
+        let hx = self.held.half_extents_m[0];
+        let top = self.table_top_z_m;
+        Ok(BeliefGrid::new(BeliefConfig {
+            grid: GridConfig {
+                min_corner_m: [self.pre_x_m() - hx - 0.02, c.y - 0.06, top],
+                max_corner_m: [self.front_x_m + 0.06, c.y + 0.06, top + 0.12],
+                resolution_m: 0.005,
+                ..GridConfig::default()
+            },
+            ..BeliefConfig::default()
+        })?)
+    }
+}
+
+/// Runs one insertion episode on `arm`, resting at `q_start_rad`, with `detector` (none: the arm
+/// never stops for a contact), told to `observer`. The arm must hold the book.
+///
+/// # Errors
+/// A failure of the arm, the detector, the motion, the belief, the planner or the observer (not
+/// a failed task: that is the report's final state).
+pub fn run_insert<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
+    arm: &mut A,
+    observer: &mut O,
+    setup: &ArmSetup,
+    q_start_rad: &[f64],
+    detector: Option<StreamingDetector>,
+    task: &InsertTask,
+    settings: &LoopSettings,
+) -> Result<EpisodeReport> {
+    task.check()?;
+    let mut stop_rng = ChaCha8Rng::seed_from_u64(settings.rehearsal_seed ^ 0x5709_0000_0000_0002);
+    let mut ep = Episode::new(arm, observer, setup, q_start_rad, detector)?;
+    let believed = task.believed_inserted_center_m();
+    let pre_x = task.pre_x_m();
+    let world_from_slot = Isometry3::from_parts(believed.into(), slot_rotation());
+    let candidates = insertion_poses(
+        &world_from_slot,
+        &InsertionConfig {
+            lateral_offsets_m: task.lateral_offsets_m.clone(),
+            yaws_rad: vec![0.0],
+        },
+    )?;
+    let approach_of = |c: &Candidate| {
+        copre_belief::densify_path(
+            &[task.book_pose(c, pre_x), task.book_pose(c, believed.x)],
+            0.003,
+            0.03,
+        )
+    };
+    let mut machine = RetryMachine::new(
+        TaskKind::Insert,
+        RetryPolicy {
+            max_attempts: settings.max_attempts,
+        },
+    )?;
+    let start_tip = task.start_tip();
+    start_and_warm_up(
+        &mut ep,
+        &start_tip,
+        "start: holding the book, detector warming up",
+    )?;
+    let current = candidates
+        .iter()
+        .find(|c| c.id == 0)
+        .cloned()
+        .ok_or_else(|| Error::InvalidTask {
+            field: "lateral_offsets_m",
+            problem: "gave no insertion candidate".into(),
+        })?;
+    let [hx, hy, hz] = task.held.half_extents_m;
+    let mut att = Attempts {
+        belief: task.belief()?,
+        geometry: RigidGeometry::cuboid(&Vector3::new(hx, hy, hz))?,
+        tip_from_held: task.held.tip_from_object,
+        candidates,
+        current,
+        failures: Vec::new(),
+        // Failures count only for offsets within 3 mm: the belief carries the rest.
+        rank_config: RankConfig {
+            failure_length_m: 0.003,
+            ..RankConfig::default()
+        },
+        primitives: task.primitives.clone(),
+        free_trim_m: 0.01,
+        contact_reach_m: hx,
+        traversed: Vec::new(),
+        last_stop: None,
+        here: start_tip,
+    };
+    // The commanded offset that brings the measured tool onto the candidate's line.
+    let mut correction = Vector3::zeros();
+    let ranked = att.rank(&approach_of)?;
+    ep.event(&LoopEvent::Candidates(&ranked))?;
+    let mut released = false;
+    loop {
+        let state = machine.state().clone();
+        match state {
+            State::Approach => {
+                let off = att.current.features.offset_in_goal_m.x;
+                ep.note(&format!(
+                    "attempt {}: lateral offset {:+.1} mm",
+                    machine.attempts(),
+                    1e3 * off
+                ))?;
+                let (outcome, c) = approach(&mut ep, &mut att, task, pre_x)?;
+                correction = c;
+                on_motion(outcome, &mut att, &mut machine, Event::ApproachDone)?;
+            }
+            State::Insert => {
+                let aim = task.tip_at(&att.current, believed.x);
+                let goal = Isometry3::from_parts(
+                    (aim.translation.vector + correction).into(),
+                    aim.rotation,
+                );
+                let push = MotionPrimitive::insert_from(&att.here, &goal, &task.primitives)?
+                    .path_from(&att.here);
+                // Rehearsals stop their first pushes at a seeded point.
+                let planned = settings
+                    .rehearse(machine.attempts())
+                    .then(|| stop_rng.random_range(0.3..0.95) * push.duration_secs());
+                match ep.run_until(&push, true, planned)? {
+                    Outcome::Completed => {
+                        att.traversed.push(goal);
+                        att.here = goal;
+                        released = finish_push(&mut ep, &mut machine, task, &goal)?;
+                    }
+                    other => on_motion(other, &mut att, &mut machine, Event::TaskDone)?,
+                }
+            }
+            State::Done(_) | State::Failed(_) => break,
+            other => att.step(&other, &mut ep, &mut machine, &approach_of)?,
+        }
+    }
+    let report = EpisodeReport::new(&machine, released, ep.stats().clone(), ep.t_secs());
+    ep.note(&report.closing_line())?;
+    Ok(report)
+}
+
+/// The transfer to the pre-insertion pose, the settle, and the guarded correction from the
+/// measured tool pose. Returns how the motions ended and the correction applied.
+fn approach<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
+    ep: &mut Episode<'_, A, O>,
+    att: &mut Attempts,
+    task: &InsertTask,
+    pre_x: f64,
+) -> Result<(Outcome, Vector3)> {
+    let pre = task.tip_at(&att.current, pre_x);
+    att.traversed.clear();
+    let transfer = MotionPrimitive::transfer(&att.here, &pre, &task.primitives)?;
+    let mut outcome = ep.run(&transfer.path_from(&att.here), true)?;
+    let mut correction = Vector3::zeros();
+    if matches!(outcome, Outcome::Completed) {
+        att.traversed.extend([att.here, pre]);
+        att.here = pre;
+        // Settle, read where the tool is, and move the command by the error.
+        ep.hold(&pre, task.settle_secs)?;
+        let err = pre.translation.vector - ep.measured_tip().translation.vector;
+        if err.norm() <= task.max_correction_m {
+            correction = err;
+        }
+        let corrected =
+            Isometry3::from_parts((pre.translation.vector + correction).into(), pre.rotation);
+        let correct = MotionPrimitive::approach(&pre, &corrected, &task.primitives)?
+            .at_speed(task.correct_speed_m_s)?;
+        outcome = ep.run(&correct.path_from(&pre), true)?;
+        if matches!(outcome, Outcome::Completed) {
+            att.traversed.push(corrected);
+            att.here = corrected;
+        }
+    }
+    Ok((outcome, correction))
+}
+
+/// After a push that ran to its end: check the depth by the measured tool pose; release and lift
+/// away, or abort as jammed. Returns whether the book was released.
+fn finish_push<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
+    ep: &mut Episode<'_, A, O>,
+    machine: &mut RetryMachine,
+    task: &InsertTask,
+    goal: &Isometry3,
+) -> Result<bool> {
+    ep.hold(goal, 0.3)?;
+    let front_x = (ep.measured_tip() * task.held.tip_from_object)
+        .translation
+        .x
+        + task.held.half_extents_m[0];
+    let want = task.front_x_m + task.insert_depth_m;
+    if front_x < want - task.depth_tolerance_m {
+        ep.note(&format!(
+            "jammed: the book's front at {:.1} mm of {:.1} mm past the spines (measured)",
+            1e3 * (front_x - task.front_x_m),
+            1e3 * task.insert_depth_m
+        ))?;
+        machine.on_event(Event::Abort("the book jammed short of its depth".into()))?;
+        return Ok(false);
+    }
+    ep.release()?;
+    ep.note("inserted to depth, released the book")?;
+    let up = Isometry3::translation(0.0, 0.0, task.depart_m) * goal;
+    let lift = MotionPrimitive::depart(goal, &up, &task.primitives)?;
+    ep.run(&lift.path_from(goal), false)?;
+    ep.hold(&up, 0.5)?;
+    machine.on_event(Event::TaskDone)?;
+    Ok(true)
+}

@@ -1,0 +1,42 @@
+//! The applications of copre, as a library both binaries share: `tasks` (the contact-guided
+//! manipulation application, [`app`]) and `copre` (the detector toolkit, whose subcommands live
+//! in its own binary), and the exit-code convention they share ([`usage`]).
+//!
+//! Exit codes: 0 success, 1 the task ran and failed, 2 bad usage or bad input.
+
+pub mod app;
+
+use std::process::ExitCode;
+
+/// An error that is the user's to fix (bad arguments or a bad input file): exit code 2.
+#[derive(Debug)]
+pub struct UsageError(pub anyhow::Error);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:#}", self.0)
+    }
+}
+
+impl std::error::Error for UsageError {}
+
+/// Wraps an error as a [`UsageError`] so that `main` exits with code 2.
+pub fn usage(e: impl Into<anyhow::Error>) -> anyhow::Error {
+    anyhow::Error::new(UsageError(e.into()))
+}
+
+/// A command's result as the process's exit code, printing the error (code 2 for a
+/// [`UsageError`], 1 otherwise).
+pub fn exit_code(result: anyhow::Result<ExitCode>) -> ExitCode {
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.downcast_ref::<UsageError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}

@@ -1,0 +1,106 @@
+//! The manipulation application's loop on both simulated arms: the in-process simulator
+//! (`--arm sim`) and the real ARX driver over the virtual CAN bus (`--arm arx-virtual`), each
+//! with the shipped CoPRE model. On each arm the detector stops the arm at the cup and at a
+//! neighbouring book's spine, the retry succeeds, and the same seed gives the same summary;
+//! without a detector the cup is pushed past its bound.
+
+use copre_sim::cup::CupScene;
+use copre_sim::shelf::ShelfScene;
+use copre_tasks::app::arms::ArmChoice;
+use copre_tasks::app::episode::EpisodeSpec;
+use copre_tasks::app::insert::{self, InsertScene};
+use copre_tasks::app::models::{DetectorChoice, LoadedModel};
+use copre_tasks::app::place::{self, PlaceScene};
+use copre_tasks::app::recorder::Outputs;
+
+fn spec(arm: ArmChoice, seed: u64) -> EpisodeSpec {
+    EpisodeSpec {
+        arm,
+        can: None,
+        seed,
+        instance_seed: 7,
+        max_attempts: 5,
+        rehearsal_stops: 0,
+        outputs: Outputs::default(),
+    }
+}
+
+fn copre() -> LoadedModel {
+    LoadedModel::load(DetectorChoice::Copre, None).unwrap()
+}
+
+#[test]
+fn on_both_arms_the_detector_stops_at_the_cup_and_the_retry_places_the_block() {
+    let scene = PlaceScene {
+        cup: CupScene::new(),
+        with_cup: true,
+    };
+    for arm in [ArmChoice::Sim, ArmChoice::ArxVirtual] {
+        let a = place::run(&spec(arm, 1), &scene, &copre()).unwrap();
+        assert!(a.success, "{}", a.text());
+        assert!(
+            a.report.contacts >= 1 && a.report.attempts >= 2,
+            "{}",
+            a.text()
+        );
+        // The detector confirmed the contact after the block first touched the cup.
+        let touched = a.first_true_contact_secs.unwrap();
+        assert!(
+            a.report.detector.first_detection_secs.unwrap() > touched,
+            "{}",
+            a.text()
+        );
+        let b = place::run(&spec(arm, 1), &scene, &copre()).unwrap();
+        assert_eq!(
+            a.text(),
+            b.text(),
+            "{}: the same seed, another summary",
+            arm.name()
+        );
+    }
+}
+
+#[test]
+fn on_both_arms_without_a_detector_the_cup_is_pushed_past_its_bound() {
+    let scene = PlaceScene {
+        cup: CupScene::new(),
+        with_cup: true,
+    };
+    let none = LoadedModel::load(DetectorChoice::None, None).unwrap();
+    for arm in [ArmChoice::Sim, ArmChoice::ArxVirtual] {
+        let s = place::run(&spec(arm, 1), &scene, &none).unwrap();
+        assert!(!s.success, "{}", s.text());
+        assert_eq!(s.report.contacts, 0);
+        assert!(s.cup_max_tilt_deg.unwrap() > 10.0, "{}", s.text());
+    }
+}
+
+#[test]
+fn on_both_arms_the_detector_feels_a_spine_and_the_retry_inserts_the_book() {
+    // The gap 7 mm from where it is believed: the first insertion meets a spine.
+    let base = ShelfScene::new();
+    let shelf = ShelfScene::with_layout(
+        base.believed_gap_y_m,
+        0.007,
+        0.024,
+        &[0.020, 0.024, 0.018],
+        &[0.022, 0.018, 0.020],
+    );
+    let scene = InsertScene {
+        shelf,
+        with_books: true,
+    };
+    for arm in [ArmChoice::Sim, ArmChoice::ArxVirtual] {
+        let a = insert::run(&spec(arm, 2), &scene, &copre()).unwrap();
+        assert!(a.success, "{}", a.text());
+        assert!(a.report.contacts >= 1, "{}", a.text());
+        assert!(a.peak_contact_force_n.unwrap() < 5.0, "{}", a.text());
+        let b = insert::run(&spec(arm, 2), &scene, &copre()).unwrap();
+        assert_eq!(
+            a.text(),
+            b.text(),
+            "{}: the same seed, another summary",
+            arm.name()
+        );
+    }
+}
