@@ -23,6 +23,10 @@ use crate::calibrate::{
 };
 use crate::data::{Normalizer, WindowSpec};
 use crate::dataset::RunData;
+use crate::limits::{
+    CONFIRM_K, HISTORY_STEPS, HORIZON_STEPS, JOINTS, check_finite, check_scales, check_size,
+    check_value,
+};
 use crate::method::{Fitted, Method};
 use crate::method_predictor::{Architecture, MethodPredictor};
 use crate::nn::safetensors_io::write_file_atomically;
@@ -90,6 +94,12 @@ pub struct ArtifactConfig {
     pub urdf_text: String,
     /// SHA-256 of `urdf_text`, lower-case hex.
     pub urdf_sha256: String,
+    /// SHA-256 of `weights.safetensors`, lower-case hex: always written by
+    /// [`ModelArtifact::save`] and [`ModelArtifact::save_config`], checked by
+    /// [`ModelArtifact::load`] when present. `None` only in folders written before the field
+    /// existed (the shipped models among them), which still load.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weights_sha256: Option<String>,
     /// The chain's base link (its frame is the world frame of f̂ for a fixed base).
     pub base_link: String,
     /// The chain's tip link.
@@ -140,6 +150,9 @@ struct RawConfig {
     urdf_text: String,
     /// SHA-256 of `urdf_text`, lower-case hex.
     urdf_sha256: String,
+    /// SHA-256 of the weights file; absent in folders written before it existed.
+    #[serde(default)]
+    weights_sha256: Option<String>,
     /// The chain's base link (its frame is the world frame of f̂ for a fixed base).
     base_link: String,
     /// The chain's tip link.
@@ -175,6 +188,7 @@ impl TryFrom<RawConfig> for ArtifactConfig {
             joint_names: r.joint_names,
             urdf_text: r.urdf_text,
             urdf_sha256: r.urdf_sha256,
+            weights_sha256: r.weights_sha256,
             base_link: r.base_link,
             tip_link: r.tip_link,
             sample_period_secs: r.sample_period_secs,
@@ -195,7 +209,12 @@ pub struct ModelArtifact {
 
 /// SHA-256 of a text, lower-case hex.
 pub fn sha256_hex(text: &str) -> String {
-    Sha256::digest(text.as_bytes())
+    sha256_hex_bytes(text.as_bytes())
+}
+
+/// SHA-256 of bytes, lower-case hex.
+pub fn sha256_hex_bytes(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
         .iter()
         .map(|b| format!("{b:02x}"))
         .collect()
@@ -270,6 +289,9 @@ impl ModelArtifact {
             joint_names: chain.joint_names(),
             urdf_text: chain.urdf_text().to_owned(),
             urdf_sha256: sha256_hex(chain.urdf_text()),
+            // What `save` writes; it recomputes it from the predictor then, so this is only
+            // what a config compares equal to after a save and load.
+            weights_sha256: predictor.weights_bytes().ok().map(|b| sha256_hex_bytes(&b)),
             base_link: chain.base_link().to_owned(),
             tip_link: chain.tip_link().to_owned(),
             sample_period_secs,
@@ -425,12 +447,18 @@ impl ModelArtifact {
         Ok(())
     }
 
-    /// Saves the folder atomically: written under a temporary name (`config.json` last), then
-    /// renamed to `dir`, replacing an earlier folder there.
+    /// Saves the folder atomically: written under a temporary name (`config.json` last, with
+    /// the weights' SHA-256), then renamed to `dir`, replacing an earlier folder there. Refuses,
+    /// before writing anything, a config that [`ModelArtifact::load`] would refuse (a
+    /// non-finite loss, σ or γ, an absurd size), so what is saved always loads back.
     ///
     /// # Errors
-    /// [`Error::Io`] naming the path that failed.
+    /// [`Error::Io`] naming the path that failed; the errors of [`ModelArtifact::load`]'s
+    /// checks ([`Error::OutOfRange`], [`Error::Artifact`], [`Error::BadWeight`]) naming the
+    /// field, with nothing written.
     pub fn save(&self, dir: &Path) -> Result<()> {
+        let weights = self.predictor.weights_bytes()?;
+        let config = self.config_for_weights(&dir.join(CONFIG_FILE), &weights)?;
         let parent = dir
             .parent()
             .filter(|p| !p.as_os_str().is_empty())
@@ -449,8 +477,8 @@ impl ModelArtifact {
             std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
         }
         std::fs::create_dir(&tmp).map_err(io(&tmp))?;
-        self.predictor.save_weights(&tmp.join(WEIGHTS_FILE))?;
-        write_config(&tmp.join(CONFIG_FILE), &self.config)?;
+        write_file_atomically(&tmp.join(WEIGHTS_FILE), &weights)?;
+        write_config(&tmp.join(CONFIG_FILE), &config)?;
         let old = parent.join(format!(".{name}.old-{}", std::process::id()));
         if dir.exists() {
             std::fs::rename(dir, &old).map_err(io(dir))?;
@@ -462,21 +490,50 @@ impl ModelArtifact {
         Ok(())
     }
 
-    /// Rewrites only `config.json` (after calibration), atomically.
+    /// Rewrites only `config.json` (after calibration), atomically, with the weights' SHA-256:
+    /// the one read at load, or else that of the predictor's weights as [`ModelArtifact::save`]
+    /// writes them. Refuses, writing nothing, a config that [`ModelArtifact::load`] would refuse.
     ///
     /// # Errors
-    /// [`Error::Io`] if it cannot be written.
+    /// [`Error::Io`] if it cannot be written; as [`ModelArtifact::save`] for a bad config.
     pub fn save_config(&self, dir: &Path) -> Result<()> {
-        write_config(&dir.join(CONFIG_FILE), &self.config)
+        let path = dir.join(CONFIG_FILE);
+        let config = match &self.config.weights_sha256 {
+            Some(_) => {
+                check_config(&path, &self.config)?;
+                self.config.clone()
+            }
+            None => self.config_for_weights(&path, &self.predictor.weights_bytes()?)?,
+        };
+        write_config(&path, &config)
+    }
+
+    /// The config to write beside `weights`: checked as at load, with their SHA-256.
+    fn config_for_weights(&self, path: &Path, weights: &[u8]) -> Result<ArtifactConfig> {
+        let mut config = self.config.clone();
+        config.weights_sha256 = Some(sha256_hex_bytes(weights));
+        check_config(path, &config)?;
+        self.predictor
+            .check_weights(&weights_path(path.parent().unwrap_or(Path::new("."))))?;
+        Ok(config)
     }
 
     /// Loads a model folder, checking every field.
+    ///
+    /// Every size is checked against [`crate::limits`] before anything is allocated from it,
+    /// every scale (normaliser σ, residual σ, ε) must be finite and at least
+    /// [`crate::limits::MIN_SCALE`], the weights must hash to the recorded SHA-256 (when the
+    /// config records one: folders written before it existed load unchecked) and every weight
+    /// must be finite with |w| ≤ [`crate::limits::MAX_ABS_WEIGHT`].
     ///
     /// # Errors
     /// [`Error::Artifact`] naming the field for a missing or unparsable `config.json` (also a
     /// truncated one), another format version, a URDF whose hash differs from the stored one,
     /// vectors whose lengths do not match the joints, or a URDF chain with other joints;
-    /// the engine's [`Error::MissingTensor`], [`Error::MisshapedTensor`] and
+    /// [`Error::OutOfRange`] naming the field, value and accepted range of an absurd size,
+    /// scale, K, λ, ε, γ or loss; [`Error::WeightsChecksum`] for weights that do not hash to
+    /// the recorded digest; [`Error::BadWeight`] naming the tensor of a NaN, infinite or huge
+    /// weight; the engine's [`Error::MissingTensor`], [`Error::MisshapedTensor`] and
     /// [`Error::UnexpectedTensor`] for weights that do not fit the architecture.
     pub fn load(dir: &Path) -> Result<Self> {
         let cfg_path = dir.join(CONFIG_FILE);
@@ -487,9 +544,24 @@ impl ModelArtifact {
                 format!("cannot read ({e}); is this a model folder written by `copre train`?"),
             )
         })?;
-        let config: ArtifactConfig = serde_json::from_str(&text)
+        let mut config: ArtifactConfig = serde_json::from_str(&text)
             .map_err(|e| artifact_error(&cfg_path, CONFIG_FILE, format!("invalid: {e}")))?;
         check_config(&cfg_path, &config)?;
+        let weights_file = dir.join(WEIGHTS_FILE);
+        let weights = std::fs::read(&weights_file).map_err(|e| {
+            artifact_error(&weights_file, WEIGHTS_FILE, format!("cannot read: {e}"))
+        })?;
+        let got = sha256_hex_bytes(&weights);
+        match &config.weights_sha256 {
+            Some(want) if *want != got => {
+                return Err(Error::WeightsChecksum {
+                    path: weights_file,
+                    expected: want.clone(),
+                    got,
+                });
+            }
+            _ => config.weights_sha256 = Some(got),
+        }
         let chain = config_chain(&config)
             .map_err(|e| artifact_error(&cfg_path, "urdf_text", e.to_string()))?;
         let predictor = MethodPredictor::load(
@@ -504,6 +576,7 @@ impl ModelArtifact {
             }
             other => other,
         })?;
+        predictor.check_weights(&weights_file)?;
         Ok(Self { config, predictor })
     }
 }
@@ -533,6 +606,15 @@ fn config_chain(c: &ArtifactConfig) -> Result<Chain> {
 fn write_config(path: &Path, config: &ArtifactConfig) -> Result<()> {
     let mut text = serde_json::to_string_pretty(config)
         .map_err(|e| artifact_error(path, CONFIG_FILE, format!("cannot serialise: {e}")))?;
+    // serde_json writes a non-finite f64 as `null`, which does not read back as a number: a
+    // config that does not parse is refused here rather than found broken at the next load.
+    if let Err(e) = serde_json::from_str::<ArtifactConfig>(&text) {
+        return Err(artifact_error(
+            path,
+            CONFIG_FILE,
+            format!("would not read back ({e}); is a value NaN or infinite?"),
+        ));
+    }
     text.push('\n');
     write_file_atomically(path, text.as_bytes())
 }
@@ -579,6 +661,7 @@ fn check_config(path: &Path, c: &ArtifactConfig) -> Result<()> {
             ));
         }
     }
+    check_limits(path, c)?;
     let d = c.joint_names.len();
     c.architecture.check(d, c.window).map_err(|e| match e {
         Error::InvalidConfig { field, message } => artifact_error(path, field, message),
@@ -603,33 +686,77 @@ fn check_config(path: &Path, c: &ArtifactConfig) -> Result<()> {
     if c.normalizer.u_std.len() != 2 * d {
         return Err(artifact_error(path, "normalizer.u_std", "wrong length"));
     }
-    if c.residual
-        .sigma_nm
-        .iter()
-        .any(|s| !(s.is_finite() && *s > 0.0))
-    {
-        return Err(artifact_error(
-            path,
-            "residual.sigma_nm",
-            "every σ must be positive",
-        ));
-    }
-    if let Some(cal) = &c.calibration
-        && !(cal.gamma.is_finite() && cal.gamma > 0.0)
-    {
-        return Err(artifact_error(
+    check_scales(path, "normalizer.x_std", &c.normalizer.x_std)?;
+    check_scales(path, "normalizer.u_std", &c.normalizer.u_std)?;
+    check_finite(path, "normalizer.x_mean", &c.normalizer.x_mean)?;
+    check_finite(path, "normalizer.u_mean", &c.normalizer.u_mean)?;
+    check_scales(path, "residual.sigma_nm", &c.residual.sigma_nm)?;
+    check_finite(path, "residual.bias_nm", &c.residual.bias_nm)?;
+    if let Some(cal) = &c.calibration {
+        // γ = 0 would alarm on every sample; calibration floors it at the smallest positive f64.
+        check_value(
             path,
             "calibration.gamma",
-            format!("{} is not a positive threshold", cal.gamma),
-        ));
+            cal.gamma,
+            "a finite threshold > 0",
+            |g| g > 0.0,
+        )?;
+        for (i, (_, fa)) in cal.fa_t_per_set.iter().enumerate() {
+            check_value(
+                path,
+                format!("calibration.fa_t_per_set[{i}]"),
+                *fa,
+                "a fraction in 0..=1",
+                |f| (0.0..=1.0).contains(&f),
+            )?;
+        }
     }
-    if !(c.sample_period_secs.is_finite() && c.sample_period_secs > 0.0) {
-        return Err(artifact_error(
-            path,
-            "sample_period_secs",
-            "must be positive",
-        ));
-    }
+    check_value(
+        path,
+        "sample_period_secs",
+        c.sample_period_secs,
+        "a finite period in 1e-6..=10 s",
+        |p| (1e-6..=10.0).contains(&p),
+    )?;
+    Ok(())
+}
+
+/// Refuses sizes and numbers outside [`crate::limits`], before anything is allocated from them.
+fn check_limits(path: &Path, c: &ArtifactConfig) -> Result<()> {
+    check_size(path, "joint_names", c.joint_names.len(), &JOINTS)?;
+    check_size(path, "window.history", c.window.history, &HISTORY_STEPS)?;
+    check_size(path, "window.horizon", c.window.horizon, &HORIZON_STEPS)?;
+    check_size(path, "confirm.k", c.confirm.k, &CONFIRM_K)?;
+    check_value(
+        path,
+        "confirm.skip_secs",
+        c.confirm.skip_secs,
+        "a finite time >= 0 s",
+        |v| v >= 0.0,
+    )?;
+    c.architecture.check_limits(path)?;
+    // λ_t = max(ε, λ·tr/3): λ = 0 is undamped (allowed), ε > 0 keeps the fit positive definite.
+    check_value(
+        path,
+        "damping.lambda_rel",
+        c.damping.lambda_rel,
+        "a finite value in 0..=1e6",
+        |v| (0.0..=1e6).contains(&v),
+    )?;
+    check_value(
+        path,
+        "damping.eps",
+        c.damping.eps,
+        "a finite value in (0, 1e6]",
+        |v| v > 0.0 && v <= 1e6,
+    )?;
+    check_value(
+        path,
+        "training.best_val_loss",
+        c.training.best_val_loss,
+        "a finite loss >= 0 (training that diverged writes no model)",
+        |v| v >= 0.0,
+    )?;
     Ok(())
 }
 

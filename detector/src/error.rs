@@ -111,6 +111,52 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
+    /// A value of a model folder lies outside the range copre accepts (an absurd size, a
+    /// non-finite or non-positive scale); refused before anything is allocated from it.
+    #[error("{}: {field} = {value} is out of range: expected {expected}", path.display())]
+    OutOfRange {
+        /// The model file (`config.json`).
+        path: PathBuf,
+        /// The field, as a JSON path (for example `architecture.d_model`).
+        field: String,
+        /// The offending value, as written.
+        value: String,
+        /// What would be accepted (a range or a condition).
+        expected: String,
+    },
+    /// The weights file does not hash to the SHA-256 that `config.json` records for it (the
+    /// file was damaged or replaced after the model was written).
+    #[error(
+        "{}: SHA-256 is {got}, config.json records {expected}; the weights file was damaged or \
+         replaced (retrain, or restore the folder)",
+        path.display()
+    )]
+    WeightsChecksum {
+        /// The weights file.
+        path: PathBuf,
+        /// The digest recorded in `config.json`, lower-case hex.
+        expected: String,
+        /// The digest of the file, lower-case hex.
+        got: String,
+    },
+    /// A weight is NaN, infinite or absurdly large: the model would be a blind detector.
+    #[error(
+        "{}: tensor `{tensor}` value {index} is {value}: expected a finite weight with \
+         |w| <= {max_abs}",
+        path.display()
+    )]
+    BadWeight {
+        /// The weights file.
+        path: PathBuf,
+        /// The tensor's name.
+        tensor: String,
+        /// The flat index of the first offending value in the tensor.
+        index: usize,
+        /// The value.
+        value: f32,
+        /// The largest magnitude accepted.
+        max_abs: f32,
+    },
     /// A requested variant is not implemented (yet).
     #[error("unsupported: {what}")]
     Unsupported {

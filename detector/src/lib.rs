@@ -18,6 +18,7 @@ pub mod calibrate;
 pub mod data;
 pub mod dataset;
 pub mod families;
+pub mod limits;
 pub mod method;
 pub mod method_predictor;
 pub mod metrics;

@@ -17,7 +17,7 @@ use crate::families::mlp::MlpPredictor;
 use crate::families::persistence::{PersistenceArchitecture, PersistencePredictor};
 use crate::families::ridge::{RidgeArchitecture, RidgePredictor};
 use crate::method::Method;
-use crate::nn::safetensors_io::{load_safetensors_into, save_safetensors};
+use crate::nn::safetensors_io::{load_safetensors_into, save_safetensors, to_safetensors_bytes};
 use crate::nn::{CopreTransformer, MlpConfig, ParamStore, TransformerConfig};
 use crate::predictor::{TorquePredictor, TransformerPredictor};
 use crate::{Error, Result};
@@ -88,6 +88,120 @@ impl Architecture {
         )
     }
 
+    /// Refuses, before anything is allocated from them, sizes outside [`crate::limits`] and
+    /// non-finite or non-positive coefficients, naming the field (`architecture.d_model`).
+    ///
+    /// # Errors
+    /// [`Error::OutOfRange`] naming `path`, the field, the value and the accepted range.
+    pub fn check_limits(&self, path: &Path) -> Result<()> {
+        use crate::limits::{
+            FF_WIDTH, HEADS, HISTORY_STEPS, HORIZON_STEPS, JOINTS, LAYERS, WIDTH, check_finite,
+            check_scale, check_scales, check_size, check_value,
+        };
+        let dims = |state: usize, command: usize| {
+            let (s, c) = (*JOINTS.end() * 3, *JOINTS.end() * 2);
+            [("state_dim", state, 1..=s), ("command_dim", command, 1..=c)]
+        };
+        let mut sizes: Vec<(&str, usize, std::ops::RangeInclusive<usize>)> = Vec::new();
+        match self {
+            Architecture::Transformer(a) => {
+                sizes.extend([
+                    ("d_model", a.d_model, WIDTH),
+                    ("heads", a.heads, HEADS),
+                    ("encoder_layers", a.encoder_layers, LAYERS),
+                    ("decoder_layers", a.decoder_layers, LAYERS),
+                    ("ff", a.ff, FF_WIDTH),
+                    ("history_steps", a.history_steps, HISTORY_STEPS),
+                    ("horizon_steps", a.horizon_steps, HORIZON_STEPS),
+                ]);
+                sizes.extend(dims(a.state_dim, a.command_dim));
+                check_value(
+                    path,
+                    "architecture.layer_norm_eps",
+                    f64::from(a.layer_norm_eps),
+                    "a finite value in 1e-12..=1",
+                    |v| (1e-12..=1.0).contains(&v),
+                )?;
+            }
+            Architecture::Mlp(a) => {
+                sizes.extend([
+                    ("hidden", a.hidden, WIDTH),
+                    ("history_steps", a.history_steps, HISTORY_STEPS),
+                    ("horizon_steps", a.horizon_steps, HORIZON_STEPS),
+                ]);
+                sizes.extend(dims(a.state_dim, a.command_dim));
+            }
+            Architecture::Gru(a) => {
+                sizes.extend([
+                    ("hidden", a.hidden, WIDTH),
+                    ("layers", a.layers, LAYERS),
+                    ("history_steps", a.history_steps, HISTORY_STEPS),
+                    ("horizon_steps", a.horizon_steps, HORIZON_STEPS),
+                ]);
+                sizes.extend(dims(a.state_dim, a.command_dim));
+            }
+            Architecture::Ridge(a) => {
+                sizes.extend([
+                    ("history_steps", a.history_steps, HISTORY_STEPS),
+                    ("horizon_steps", a.horizon_steps, HORIZON_STEPS),
+                ]);
+                sizes.extend(dims(a.state_dim, a.command_dim));
+                check_value(
+                    path,
+                    "architecture.lambda_rel",
+                    a.lambda_rel,
+                    "a finite value >= 0",
+                    |v| v >= 0.0,
+                )?;
+                for (i, (lambda, loss)) in a.lambda_grid.iter().enumerate() {
+                    let field = format!("architecture.lambda_grid[{i}]");
+                    check_value(path, &field, *lambda, "a finite λ >= 0", |v| v >= 0.0)?;
+                    check_value(path, &field, *loss, "a finite loss >= 0", |v| v >= 0.0)?;
+                }
+            }
+            Architecture::Next(a) => {
+                sizes.extend([
+                    ("joints", a.joints, JOINTS),
+                    ("history", a.history, HISTORY_STEPS),
+                    ("hidden", a.hidden, WIDTH),
+                    ("layers", a.layers, LAYERS),
+                    ("head", a.head, WIDTH),
+                ]);
+                check_finite(path, "architecture.input_mean", &a.input_mean)?;
+                check_scales(path, "architecture.input_std", &a.input_std)?;
+                check_finite(path, "architecture.tau_mean", &a.tau_mean)?;
+                check_scales(path, "architecture.tau_std", &a.tau_std)?;
+            }
+            Architecture::Dynamics(a) => {
+                sizes.extend([
+                    ("joints", a.joints, JOINTS),
+                    ("history", a.history, HISTORY_STEPS),
+                ]);
+                check_scale(path, "architecture.filter_tau_secs", a.filter_tau_secs)?;
+                check_model_numbers(path, &a.friction, &a.gravity_m_s2)?;
+            }
+            Architecture::Momentum(a) => {
+                sizes.extend([
+                    ("joints", a.joints, JOINTS),
+                    ("history", a.history, HISTORY_STEPS),
+                ]);
+                check_scale(path, "architecture.gain_per_s", a.gain_per_s)?;
+                check_model_numbers(path, &a.friction, &a.gravity_m_s2)?;
+            }
+            Architecture::Persistence(a) => {
+                sizes.extend([
+                    ("joints", a.joints, JOINTS),
+                    ("history", a.history, HISTORY_STEPS),
+                    ("horizon", a.horizon, HORIZON_STEPS),
+                ]);
+            }
+        }
+        for (field, value, range) in &sizes {
+            check_size(path, format!("architecture.{field}"), *value, range)?;
+        }
+        Ok(())
+    }
+
     /// Checks the sizes against `joints` joints and the config's window.
     ///
     /// # Errors
@@ -147,6 +261,23 @@ impl Architecture {
         }
         Ok(())
     }
+}
+
+/// Refuses non-finite friction coefficients and gravity of the model-based baselines.
+fn check_model_numbers(
+    path: &Path,
+    friction: &[crate::baselines::nominal::JointFriction],
+    gravity_m_s2: &[f64; 3],
+) -> Result<()> {
+    use crate::limits::check_finite;
+    for (i, f) in friction.iter().enumerate() {
+        check_finite(
+            path,
+            &format!("architecture.friction[{i}]"),
+            &[f.coulomb_nm, f.tanh_slope_s_rad, f.viscous_nm_s_rad],
+        )?;
+    }
+    check_finite(path, "architecture.gravity_m_s2", gravity_m_s2)
 }
 
 /// The predictor of any method.
@@ -218,11 +349,51 @@ impl MethodPredictor {
         }
     }
 
+    /// Refuses a NaN, infinite or absurdly large weight (|w| > [`crate::limits::MAX_ABS_WEIGHT`]),
+    /// naming the tensor: such a model scores nothing or everything, a blind detector.
+    ///
+    /// # Errors
+    /// [`Error::BadWeight`] naming `path` (the weights file), the tensor and the first bad value.
+    pub fn check_weights(&self, path: &Path) -> Result<()> {
+        let max_abs = crate::limits::MAX_ABS_WEIGHT;
+        let Some(params) = self.params() else {
+            return Ok(());
+        };
+        for (spec, values) in params.iter() {
+            if let Some((index, &value)) = values
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !(v.is_finite() && v.abs() <= max_abs))
+            {
+                return Err(Error::BadWeight {
+                    path: path.to_path_buf(),
+                    tensor: spec.name().to_owned(),
+                    index,
+                    value,
+                    max_abs,
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// The transformer predictor, for CoPRE and the transformer family.
     pub fn as_transformer(&self) -> Option<&TransformerPredictor> {
         match self {
             MethodPredictor::Transformer(p) => Some(p),
             _ => None,
+        }
+    }
+
+    /// The weights file's bytes (an empty safetensors file for the methods without weights), as
+    /// [`MethodPredictor::save_weights`] writes them.
+    ///
+    /// # Errors
+    /// [`Error::Safetensors`] if the tensors cannot be encoded.
+    pub fn weights_bytes(&self) -> Result<Vec<u8>> {
+        match self.params() {
+            Some(p) => to_safetensors_bytes(p, None),
+            None => to_safetensors_bytes(&ParamStore::new(), None),
         }
     }
 

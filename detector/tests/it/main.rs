@@ -6,6 +6,7 @@
 mod determinism;
 mod exclusion;
 mod files;
+mod hostile_model;
 mod inference;
 mod learning;
 mod methods;

@@ -1,0 +1,213 @@
+//! Hostile model folders: absurd sizes, non-finite or damaged weights and scales are refused
+//! with an error naming the file, the field and the value, never a panic, an abort or a blind
+//! detector (issue 15).
+
+use std::path::{Path, PathBuf};
+
+use copre_detector::artifact::{CONFIG_FILE, WEIGHTS_FILE};
+use copre_detector::{Error, ModelArtifact};
+use serde_json::Value;
+
+/// The shipped model folder `name` (`models/NAME` in the workspace).
+pub fn shipped(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../models")
+        .join(name)
+}
+
+/// A copy of shipped model `name` in `dir`, as written (without a weights checksum).
+pub fn copy_of(name: &str, dir: &Path) -> PathBuf {
+    let out = dir.join(name);
+    std::fs::create_dir_all(&out).unwrap();
+    for f in [CONFIG_FILE, WEIGHTS_FILE] {
+        std::fs::copy(shipped(name).join(f), out.join(f)).unwrap();
+    }
+    out
+}
+
+fn edit_config(dir: &Path, edit: impl FnOnce(&mut Value)) {
+    let path = dir.join(CONFIG_FILE);
+    let mut json: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    edit(&mut json);
+    std::fs::write(&path, serde_json::to_string_pretty(&json).unwrap()).unwrap();
+}
+
+/// Overwrites the last f32 of the weights file (the last tensor's last value).
+fn set_last_weight(dir: &Path, value: f32) {
+    let path = dir.join(WEIGHTS_FILE);
+    let mut bytes = std::fs::read(&path).unwrap();
+    let n = bytes.len();
+    bytes[n - 4..].copy_from_slice(&value.to_le_bytes());
+    std::fs::write(&path, bytes).unwrap();
+}
+
+fn out_of_range(e: &Error) -> Option<(&str, &str)> {
+    match e {
+        Error::OutOfRange { field, value, .. } => Some((field, value)),
+        _ => None,
+    }
+}
+
+/// The four shipped models were written before `weights_sha256` existed: they must keep loading
+/// (the field is optional on read), and a save writes the checksum that a load then verifies.
+#[test]
+fn shipped_models_load_without_a_checksum_and_save_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    for name in ["arx-copre", "arx-dynamics", "arx-next", "g1-copre"] {
+        let text = std::fs::read_to_string(shipped(name).join(CONFIG_FILE)).unwrap();
+        assert!(!text.contains("weights_sha256"), "{name}");
+        let a = ModelArtifact::load(&shipped(name)).unwrap();
+        let digest = a.config.weights_sha256.clone().unwrap();
+        assert_eq!(digest.len(), 64, "{name}");
+        let out = tmp.path().join(name);
+        a.save(&out).unwrap();
+        let text = std::fs::read_to_string(out.join(CONFIG_FILE)).unwrap();
+        assert!(
+            text.contains(&digest),
+            "{name}: the saved config records the digest"
+        );
+        assert_eq!(
+            ModelArtifact::load(&out).unwrap().config,
+            a.config,
+            "{name}"
+        );
+    }
+}
+
+/// Regression: one flipped byte in `weights.safetensors` loaded silently, since nothing recorded
+/// what the weights should be. A saved folder now records their SHA-256 and a load refuses a
+/// file that does not hash to it, naming the file and both digests.
+#[test]
+fn a_flipped_weight_byte_is_refused_by_the_checksum() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("m");
+    ModelArtifact::load(&shipped("arx-copre"))
+        .unwrap()
+        .save(&out)
+        .unwrap();
+    let path = out.join(WEIGHTS_FILE);
+    let mut bytes = std::fs::read(&path).unwrap();
+    let n = bytes.len();
+    bytes[n - 2] ^= 0x01;
+    std::fs::write(&path, bytes).unwrap();
+    let e = ModelArtifact::load(&out).unwrap_err();
+    match &e {
+        Error::WeightsChecksum {
+            path: p,
+            expected,
+            got,
+        } => {
+            assert_eq!(p, &path);
+            assert_ne!(expected, got);
+            assert!(
+                e.to_string().contains(expected.as_str()) && e.to_string().contains(got.as_str())
+            );
+        }
+        other => panic!("expected WeightsChecksum, got {other:?}"),
+    }
+}
+
+/// Regression: a model whose weights held NaN, inf or 1e30 loaded, and `copre detect` then
+/// reported 0 events with exit 0 (a blind detector). A load now refuses a non-finite weight or
+/// one with |w| > 1e6, naming the tensor (checked on folders without a checksum too).
+#[test]
+fn non_finite_or_huge_weights_are_refused_naming_the_tensor() {
+    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 1e30, -2e6] {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = copy_of("arx-copre", tmp.path());
+        set_last_weight(&dir, bad);
+        let e = ModelArtifact::load(&dir).unwrap_err();
+        match &e {
+            Error::BadWeight { tensor, path, .. } => {
+                assert!(!tensor.is_empty());
+                assert_eq!(path, &dir.join(WEIGHTS_FILE));
+                assert!(e.to_string().contains(tensor.as_str()), "{e}");
+            }
+            other => panic!("{bad}: expected BadWeight, got {other:?}"),
+        }
+    }
+}
+
+/// Regression: `architecture.d_model` 4e6 or `history_steps` 1e12 aborted on an allocation
+/// failure and `history_steps` 2^64 − 1 panicked (capacity overflow) while the model was built.
+/// Every size is now checked against `copre_detector::limits` before anything is allocated,
+/// and the error names the field, the value and the accepted range.
+#[test]
+fn absurd_architecture_sizes_are_refused_before_allocating() {
+    let cases: [(&str, &str, Value); 6] = [
+        ("arx-copre", "d_model", 4_000_000u64.into()),
+        ("arx-copre", "history_steps", 1_000_000_000_000u64.into()),
+        ("arx-copre", "history_steps", u64::MAX.into()),
+        ("arx-copre", "ff", u64::MAX.into()),
+        ("arx-copre", "encoder_layers", 100_000u64.into()),
+        ("arx-next", "hidden", (1u64 << 40).into()),
+    ];
+    for (model, field, value) in cases {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = copy_of(model, tmp.path());
+        let shown = value.to_string();
+        edit_config(&dir, |j| j["architecture"][field] = value);
+        let e = ModelArtifact::load(&dir).unwrap_err();
+        let want = format!("architecture.{field}");
+        assert_eq!(
+            out_of_range(&e),
+            Some((want.as_str(), shown.as_str())),
+            "{model} {field}: {e:?}"
+        );
+        assert!(e.to_string().contains("..="), "{e}");
+    }
+    // The window is bounded too.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = copy_of("arx-copre", tmp.path());
+    edit_config(&dir, |j| j["window"]["history"] = u64::MAX.into());
+    let e = ModelArtifact::load(&dir).unwrap_err();
+    assert_eq!(
+        out_of_range(&e).map(|f| f.0),
+        Some("window.history"),
+        "{e:?}"
+    );
+}
+
+/// Regression: a normaliser σ of 0 or below, a residual σ of 1e-300, K = 1e15, a negative λ or
+/// an ε of 0 loaded, and the detector then divided by them or never confirmed. Each is now
+/// refused naming the field and the value.
+#[test]
+fn bad_scales_k_and_damping_are_refused_naming_the_field() {
+    type Edit = fn(&mut Value);
+    let cases: [(&str, Edit); 9] = [
+        ("normalizer.x_std[0]", |j| {
+            j["normalizer"]["x_std"][0] = 0.0.into()
+        }),
+        ("normalizer.u_std[3]", |j| {
+            j["normalizer"]["u_std"][3] = (-1.0).into()
+        }),
+        ("residual.sigma_nm[1]", |j| {
+            j["residual"]["sigma_nm"][1] = 1e-300.into()
+        }),
+        ("residual.bias_nm[0]", |j| {
+            j["residual"]["bias_nm"][0] = 1e300.into()
+        }),
+        ("confirm.k", |j| {
+            j["confirm"]["k"] = 1_000_000_000_000_000u64.into()
+        }),
+        ("confirm.k", |j| j["confirm"]["k"] = 0.into()),
+        ("damping.lambda_rel", |j| {
+            j["damping"]["lambda_rel"] = (-0.1).into()
+        }),
+        ("damping.eps", |j| j["damping"]["eps"] = 0.0.into()),
+        ("calibration.gamma", |j| {
+            j["calibration"]["gamma"] = 0.0.into()
+        }),
+    ];
+    for (field, edit) in cases {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = copy_of("arx-copre", tmp.path());
+        edit_config(&dir, edit);
+        let e = ModelArtifact::load(&dir).unwrap_err();
+        assert_eq!(out_of_range(&e).map(|f| f.0), Some(field), "{e:?}");
+        assert!(
+            e.to_string().contains(field) && e.to_string().contains("config.json"),
+            "{e}"
+        );
+    }
+}
