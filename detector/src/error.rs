@@ -157,6 +157,19 @@ pub enum Error {
         /// The largest magnitude accepted.
         max_abs: f32,
     },
+    /// Training diverged: a loss is NaN or infinite. Nothing is written.
+    #[error(
+        "training diverged: the {which} loss of epoch {epoch} is {loss}; check the data for \
+         extreme values or lower the learning rate"
+    )]
+    Diverged {
+        /// The epoch, from 1.
+        epoch: usize,
+        /// `training` or `validation`.
+        which: &'static str,
+        /// The loss.
+        loss: f64,
+    },
     /// A requested variant is not implemented (yet).
     #[error("unsupported: {what}")]
     Unsupported {

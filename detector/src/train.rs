@@ -88,6 +88,33 @@ impl Default for TrainConfig {
     }
 }
 
+/// Refuses an epoch loop that would write an untrained model (`max_epochs` = 0).
+///
+/// # Errors
+/// [`Error::InvalidConfig`] naming `max_epochs`.
+pub(crate) fn check_epochs(cfg: &TrainConfig) -> Result<()> {
+    if cfg.max_epochs == 0 {
+        return Err(Error::InvalidConfig {
+            field: "max_epochs",
+            message: "0 epochs would write an untrained model; give at least 1".to_owned(),
+        });
+    }
+    Ok(())
+}
+
+/// Refuses a NaN or infinite `which` (`training` or `validation`) loss of `epoch`: the weights
+/// have diverged and no checkpoint after it is usable.
+///
+/// # Errors
+/// [`Error::Diverged`] naming the epoch.
+pub(crate) fn check_loss(epoch: usize, which: &'static str, loss: f64) -> Result<()> {
+    if loss.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::Diverged { epoch, which, loss })
+    }
+}
+
 impl TrainConfig {
     /// The window spec.
     pub fn window_spec(&self) -> WindowSpec {
@@ -305,13 +332,16 @@ fn mean_loss(
 ///
 /// # Errors
 /// [`Error::Data`] when there are no runs or windows, joints differ between runs, or a sample
-/// is malformed; engine errors otherwise.
+/// is malformed; [`Error::InvalidConfig`] for `max_epochs` = 0; [`Error::Diverged`] naming the
+/// epoch when a training or validation loss is not finite (nothing is returned to save);
+/// engine errors otherwise.
 pub fn train(
     train_runs: &[RunData],
     validation_runs: &[RunData],
     cfg: &TrainConfig,
     progress: &mut dyn FnMut(&EpochReport),
 ) -> Result<TrainOutcome> {
+    check_epochs(cfg)?;
     let spec = cfg.window_spec();
     TransformerPredictor::check_spec(spec)?;
     let tr: Vec<&RunData> = train_runs.iter().collect();
@@ -364,12 +394,14 @@ pub fn train(
         for chunk in order.chunks(cfg.batch_size.max(1)) {
             assemble(&train_norm, chunk, spec, d, &mut batch, &mut y);
             let loss = model.loss_and_grad(&batch, &y, &weights, &mut grads)?;
+            check_loss(epoch, "training", f64::from(loss))?;
             opt.step(model.params_mut(), &grads)?;
             sum += f64::from(loss);
             steps += 1;
         }
         let secs = start.elapsed().as_secs_f64();
         let val_loss = mean_loss(&model, &val_norm, &val_windows, spec, d, &weights)?;
+        check_loss(epoch, "validation", val_loss)?;
         if val_loss < best.0 {
             best = (val_loss, epoch, model.params().clone());
         }

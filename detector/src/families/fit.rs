@@ -39,6 +39,7 @@ pub(crate) fn fit(
     cfg: &TrainConfig,
     progress: &mut dyn FnMut(&EpochReport),
 ) -> Result<(usize, usize, f64)> {
+    crate::train::check_epochs(cfg)?;
     let mut opt = AdamW::new(cfg.lr, cfg.weight_decay);
     let mut grads = Grads::new(model.params());
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
@@ -51,12 +52,15 @@ pub(crate) fn fit(
         let start = Instant::now();
         let (mut sum, mut steps) = (0.0, 0usize);
         for chunk in order.chunks(cfg.batch_size.max(1)) {
-            sum += model.loss_and_grad(chunk, &mut grads)?;
+            let loss = model.loss_and_grad(chunk, &mut grads)?;
+            crate::train::check_loss(epoch, "training", loss)?;
+            sum += loss;
             opt.step(model.params_mut(), &grads)?;
             steps += 1;
         }
         let secs = start.elapsed().as_secs_f64();
         let val_loss = model.val_loss(val_windows)?;
+        crate::train::check_loss(epoch, "validation", val_loss)?;
         if val_loss < best.0 {
             best = (val_loss, epoch, model.params().clone());
         }

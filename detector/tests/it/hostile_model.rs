@@ -211,3 +211,40 @@ fn bad_scales_k_and_damping_are_refused_naming_the_field() {
         );
     }
 }
+
+/// Regression: a model whose best validation loss was infinite was written, serde_json wrote the
+/// loss as `null`, and the folder then failed to load (`invalid type: null`). `save` and
+/// `save_config` now run the load checks first: such a config is refused naming the field and
+/// nothing is written (no folder; an existing config.json stays as it was).
+#[test]
+fn a_model_with_a_non_finite_loss_is_never_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut a = ModelArtifact::load(&shipped("arx-copre")).unwrap();
+    let good = tmp.path().join("good");
+    a.save(&good).unwrap();
+    let before = std::fs::read(good.join(CONFIG_FILE)).unwrap();
+    for loss in [f64::INFINITY, f64::NAN] {
+        a.config.training.best_val_loss = loss;
+        let out = tmp.path().join("bad");
+        let e = a.save(&out).unwrap_err();
+        assert_eq!(
+            out_of_range(&e).map(|f| f.0),
+            Some("training.best_val_loss"),
+            "{e:?}"
+        );
+        assert!(!out.exists());
+        let e = a.save_config(&good).unwrap_err();
+        assert_eq!(
+            out_of_range(&e).map(|f| f.0),
+            Some("training.best_val_loss")
+        );
+        assert_eq!(std::fs::read(good.join(CONFIG_FILE)).unwrap(), before);
+    }
+    // A config.json already holding `null` there is refused with the field, not a panic.
+    edit_config(&good, |j| j["training"]["best_val_loss"] = Value::Null);
+    let e = ModelArtifact::load(&good).unwrap_err();
+    assert!(
+        matches!(&e, Error::Artifact { .. }) && e.to_string().contains("null"),
+        "{e}"
+    );
+}

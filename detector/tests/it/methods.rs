@@ -379,3 +379,53 @@ fn train_every_method_on_a_recording_folder() {
         );
     }
 }
+
+/// Regression: one torque of 1e39 in a training log made the loss infinite, training went on to
+/// its last epoch and returned a model with `best validation loss inf`, which was saved and
+/// could not be read back (`invalid type: null`). Training now stops at the first non-finite
+/// loss with [`copre_detector::Error::Diverged`] naming the epoch, so nothing is saved; the
+/// shared epoch loop of the other learned families does the same.
+#[test]
+fn a_diverging_training_stops_naming_the_epoch() {
+    let f = data();
+    let mut train = f.train.clone();
+    train[0].samples[40].state.tau_nm[1] = 1e39;
+    for method in [Method::Copre, Method::Mlp] {
+        let e = train_method(
+            method,
+            &train,
+            &f.val,
+            &small_config(),
+            &f.chain,
+            &mut |_| {},
+        )
+        .unwrap_err();
+        assert!(
+            matches!(e, copre_detector::Error::Diverged { epoch: 1, .. }),
+            "{method}: {e:?}"
+        );
+        assert!(e.to_string().contains("epoch 1"), "{e}");
+    }
+}
+
+/// Regression: `--epochs 0` trained nothing and wrote the initial weights as a model. The epoch
+/// loops now refuse `max_epochs` = 0 naming the field.
+#[test]
+fn zero_epochs_are_refused() {
+    let f = data();
+    let mut cfg = small_config();
+    cfg.train.max_epochs = 0;
+    for method in [Method::Copre, Method::Mlp, Method::Next] {
+        let e = train_method(method, &f.train, &f.val, &cfg, &f.chain, &mut |_| {}).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                copre_detector::Error::InvalidConfig {
+                    field: "max_epochs",
+                    ..
+                }
+            ),
+            "{method}: {e:?}"
+        );
+    }
+}
