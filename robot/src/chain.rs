@@ -9,7 +9,7 @@ use crate::collision::CollisionShape;
 use crate::inertia::RigidInertia;
 use crate::kinematics::Frame;
 use crate::math::{Isometry3, Matrix3, UnitVector3, Vector3};
-use crate::{Error, JointLimits, Result};
+use crate::{ChainOptions, Error, JointLimits, Result};
 
 /// The most moving joints a chain may have (internal buffers are fixed-size arrays on the stack).
 pub const MAX_DOF: usize = 16;
@@ -142,14 +142,32 @@ impl Chain {
     /// [`MAX_DOF`] moving joints); [`Error::LinkNotFound`] when `base` or `tip` is not a link;
     /// [`Error::NoChain`] when the tip does not descend from the base;
     /// [`Error::UnsupportedJoint`] for a prismatic, floating, planar, spherical or mimic joint on
-    /// the base→tip path.
+    /// the base→tip path; [`Error::UrdfTooDeep`] for text nested deeper than
+    /// [`crate::MAX_URDF_DEPTH`] (checked before parsing), [`Error::Urdf`] also for another root
+    /// tag than `<robot>` or unexpanded xacro; [`Error::Nonphysical`] naming the element for an
+    /// inertial or limit that is not physical (see [`ChainOptions`] to accept it on purpose).
     pub fn from_urdf_str(
         urdf_text: &str,
         origin: &str,
         base: Option<&str>,
         tip: Option<&str>,
     ) -> Result<Chain> {
-        crate::chain_urdf::load(urdf_text, origin, base, tip)
+        Self::from_urdf_str_with(urdf_text, origin, base, tip, ChainOptions::default())
+    }
+
+    /// [`Chain::from_urdf_str`] with `options`: with [`ChainOptions::allow_nonphysical`] a model
+    /// whose inertials or limits fail the physical checks loads on purpose.
+    ///
+    /// # Errors
+    /// As [`Chain::from_urdf_str`], without [`Error::Nonphysical`] when it is allowed.
+    pub fn from_urdf_str_with(
+        urdf_text: &str,
+        origin: &str,
+        base: Option<&str>,
+        tip: Option<&str>,
+        options: ChainOptions,
+    ) -> Result<Chain> {
+        crate::chain_urdf::load(urdf_text, origin, base, tip, options)
     }
 
     /// Loads a chain from a URDF file; see [`Chain::from_urdf_str`] for `base` and `tip`.
@@ -158,6 +176,19 @@ impl Chain {
     /// [`Error::Io`] when the file cannot be read, [`Error::Urdf`] when it is not UTF-8 text, and
     /// every error of [`Chain::from_urdf_str`], with the path as origin.
     pub fn from_urdf_file(path: &Path, base: Option<&str>, tip: Option<&str>) -> Result<Chain> {
+        Self::from_urdf_file_with(path, base, tip, ChainOptions::default())
+    }
+
+    /// [`Chain::from_urdf_file`] with `options` (see [`Chain::from_urdf_str_with`]).
+    ///
+    /// # Errors
+    /// As [`Chain::from_urdf_file`], without [`Error::Nonphysical`] when it is allowed.
+    pub fn from_urdf_file_with(
+        path: &Path,
+        base: Option<&str>,
+        tip: Option<&str>,
+        options: ChainOptions,
+    ) -> Result<Chain> {
         let bytes = std::fs::read(path).map_err(|source| Error::Io {
             path: path.to_path_buf(),
             source,
@@ -167,7 +198,7 @@ impl Chain {
             origin: origin.clone(),
             message: format!("not UTF-8 text ({e})"),
         })?;
-        Self::from_urdf_str(&text, &origin, base, tip)
+        Self::from_urdf_str_with(&text, &origin, base, tip, options)
     }
 
     /// Number of moving joints.

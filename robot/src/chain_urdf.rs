@@ -8,23 +8,36 @@ use crate::collision::{CollisionShape, Geometry};
 use crate::inertia::RigidInertia;
 use crate::kinematics::Frame;
 use crate::math::{Isometry3, Matrix3, UnitQuaternion, UnitVector3, Vector3};
+use crate::physical::{self, ChainOptions};
+use crate::urdf_text::check_plain_urdf;
 use crate::{Error, JointLimit, JointLimits, Result};
 
 /// Parses `urdf_text` and builds the chain from `base` (default: the root) to `tip` (default:
-/// the only leaf below the base). `origin` names the text in errors.
+/// the only leaf below the base). `origin` names the text in errors. Unless
+/// `options.allow_nonphysical`, every link's inertial and the moving joints' limits must be
+/// physical ([`crate::physical`]).
 pub(crate) fn load(
     urdf_text: &str,
     origin: &str,
     base: Option<&str>,
     tip: Option<&str>,
+    options: ChainOptions,
 ) -> Result<Chain> {
     let err = |message: String| Error::Urdf {
         origin: origin.to_string(),
         message,
     };
+    // Before the parser: it recurses per nesting level, and it would read xacro as plain XML.
+    check_plain_urdf(urdf_text, origin)?;
     let robot =
         urdf_rs::read_from_string(urdf_text).map_err(|e| err(format!("cannot parse: {e}")))?;
     let tree = Tree::new(&robot).map_err(err)?;
+    let physical = !options.allow_nonphysical;
+    if physical {
+        for link in &robot.links {
+            physical::check_inertial(origin, link)?;
+        }
+    }
 
     // Names given by the user are checked before any default is looked for.
     let base_named = base.map(|name| tree.link(name)).transpose()?;
@@ -82,7 +95,11 @@ pub(crate) fn load(
                 let parent_from_joint = body_from_frame * joint_origin;
                 let axis = UnitVector3::try_new(Vector3::from(joint.axis.xyz.0), 1e-9)
                     .ok_or_else(|| err(format!("joint `{}` has a zero axis", joint.name)))?;
-                limits.push(joint_limit(joint, kind).map_err(err)?);
+                let limit = joint_limit(joint, kind).map_err(err)?;
+                if physical {
+                    physical::check_limit(origin, &limit, kind == JointKind::Revolute)?;
+                }
+                limits.push(limit);
                 joints.push(ChainJoint {
                     name: joint.name.clone(),
                     kind,
@@ -103,6 +120,10 @@ pub(crate) fn load(
             "the chain has {} moving joints; copre supports at most {MAX_DOF}",
             joints.len()
         )));
+    }
+    if physical && !joints.is_empty() {
+        let moving: f64 = bodies[1..].iter().map(|b| b.inertia.mass_kg).sum();
+        physical::check_moving_mass(origin, &robot.name, moving)?;
     }
     let mut bodies = bodies.into_iter().map(BodyAcc::finish);
     let base_body = bodies.next().ok_or_else(|| err("no base body".into()))?;

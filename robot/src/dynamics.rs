@@ -373,7 +373,9 @@ mod tests {
               <link name="bob"><inertial><origin xyz="{l} 0 0"/><mass value="{m}"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
               <joint name="hinge" type="continuous"><parent link="base"/><child link="bob"/><axis xyz="0 1 0"/></joint></robot>"#
         );
-        Chain::from_urdf_str(&text, "<string>", None, None).unwrap()
+        // m = 0 is the massless chain of `massless_chain_is_singular`: nonphysical on purpose.
+        let options = crate::ChainOptions::default().with_allow_nonphysical(true);
+        Chain::from_urdf_str_with(&text, "<string>", None, None, options).unwrap()
     }
 
     #[test]

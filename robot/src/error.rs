@@ -22,6 +22,39 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
+    /// A URDF nests elements deeper than [`crate::MAX_URDF_DEPTH`]: a hostile file (a robot
+    /// description nests a handful of levels), refused before the XML parser recurses into it.
+    #[error(
+        "URDF {origin}: line {line}: elements nest deeper than {limit} levels; this is not a \
+         robot description"
+    )]
+    UrdfTooDeep {
+        /// Where the URDF came from.
+        origin: String,
+        /// The line (from 1) of the element that went past the limit.
+        line: usize,
+        /// The deepest nesting accepted.
+        limit: usize,
+    },
+    /// A URDF's inertial or joint limit is physically impossible (a negative or
+    /// non-positive-definite inertia, a massless robot, an infinite or reversed limit).
+    /// [`crate::ChainOptions::allow_nonphysical`] accepts such a model on purpose.
+    #[error(
+        "URDF {origin}: {element}: {field} = {value} is not physical: expected {expected} \
+         (ChainOptions::allow_nonphysical accepts it on purpose)"
+    )]
+    Nonphysical {
+        /// Where the URDF came from.
+        origin: String,
+        /// The element, for example ``link `forearm` inertial`` or ``joint `j2` limit``.
+        element: String,
+        /// The field, for example `mass`, `inertia` or `velocity`.
+        field: &'static str,
+        /// The offending value, as written.
+        value: String,
+        /// What would be physical.
+        expected: String,
+    },
     /// A joint kind copre does not model (prismatic, floating, planar, spherical).
     #[error("joint `{joint}` is {kind}; only revolute, continuous and fixed joints are supported")]
     UnsupportedJoint {

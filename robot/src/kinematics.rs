@@ -156,8 +156,10 @@ mod tests {
       <joint name="t" type="fixed"><origin xyz="0.5 0 0"/><parent link="b"/><child link="tool"/></joint>
     </robot>"#;
 
+    /// Massless on purpose (kinematics only), so the physical checks are off.
     fn planar() -> Chain {
-        Chain::from_urdf_str(PLANAR, "<string>", None, None).unwrap()
+        let options = crate::ChainOptions::default().with_allow_nonphysical(true);
+        Chain::from_urdf_str_with(PLANAR, "<string>", None, None, options).unwrap()
     }
 
     #[test]

@@ -18,8 +18,10 @@ mod kinematics;
 pub mod math;
 pub mod models;
 pub mod motor_codec;
+mod physical;
 pub mod recording;
 pub mod replay;
+mod urdf_text;
 
 pub use self::arm::{Arm, JointCommand, JointLimit, JointLimits, JointState, Sample};
 pub use self::chain::{Chain, ChainJoint, ChainLink, JointKind, MAX_DOF};
@@ -27,3 +29,5 @@ pub use self::collision::{CollisionShape, Geometry};
 pub use self::dynamics::Wrench;
 pub use self::error::{Error, Result};
 pub use self::inertia::RigidInertia;
+pub use self::physical::ChainOptions;
+pub use self::urdf_text::MAX_URDF_DEPTH;
