@@ -6,6 +6,7 @@
 mod common;
 mod dynamics_identities;
 mod energy;
+mod fuzz_urdf;
 mod hostile_urdf;
 mod jacobian;
 mod model_tables;
