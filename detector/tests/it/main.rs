@@ -6,6 +6,8 @@
 mod determinism;
 mod exclusion;
 mod files;
+mod fuzz_model;
+mod hostile_model;
 mod inference;
 mod learning;
 mod methods;

@@ -6,6 +6,8 @@
 mod common;
 mod dynamics_identities;
 mod energy;
+mod fuzz_urdf;
+mod hostile_urdf;
 mod jacobian;
 mod model_tables;
 mod recording;
