@@ -162,8 +162,10 @@ impl Attempts {
             }
             let body = s.world_from_tip_measured * self.tip_from_held;
             let mut obs = ContactObservation::new(&self.geometry, body, s.motion_dir);
+            // f̂ explains the measured-minus-predicted torque: it is the force the arm applies,
+            // pointing at what it presses on. The belief takes the force on the robot: −f̂.
             if let Some(f) = s.f_hat_n.filter(|f| f.norm() > 1e-6) {
-                obs = obs.with_force(f);
+                obs = obs.with_force(-f);
             }
             self.belief.observe_contact(&obs)?;
             self.failures.push(FailedAttempt {

@@ -52,7 +52,9 @@ pub struct ContactStop {
     pub world_from_tip_measured: Isometry3,
     /// The path's direction of motion then (unit, world).
     pub motion_dir: Vector3,
-    /// The detector's force estimate on the robot, N, world frame.
+    /// The detector's f̂, N, world frame: the end-effector force that explains the torque
+    /// residual, that is the force the arm applies on what it touches (the residual is the
+    /// measured minus the predicted torque).
     pub f_hat_n: Option<Vector3>,
     /// Commanded tool poses of this motion up to the stop, in order.
     pub traversed: Vec<Isometry3>,

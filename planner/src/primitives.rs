@@ -363,11 +363,28 @@ impl MotionPrimitive {
         world_from_tool_placed: &Isometry3,
         config: &PrimitiveConfig,
     ) -> Result<Self> {
-        let mut p = Self::line(
+        Self::guarded_release(
             PrimitiveKind::Place,
             from,
             world_from_tool_placed,
             config.place_speed_m_s,
+            config,
+        )
+    }
+
+    /// A constant-speed move from `from` to `to` that releases at its end (place, insert).
+    fn guarded_release(
+        kind: PrimitiveKind,
+        from: &Isometry3,
+        to: &Isometry3,
+        speed_m_s: f64,
+        config: &PrimitiveConfig,
+    ) -> Result<Self> {
+        let mut p = Self::line(
+            kind,
+            from,
+            to,
+            speed_m_s,
             Profile::Cruise {
                 ramp_secs: config.ramp_secs,
             },
@@ -405,18 +422,13 @@ impl MotionPrimitive {
         world_from_tool_inserted: &Isometry3,
         config: &PrimitiveConfig,
     ) -> Result<Self> {
-        let mut p = Self::line(
+        Self::guarded_release(
             PrimitiveKind::Insert,
             from,
             world_from_tool_inserted,
             config.insert_speed_m_s,
-            Profile::Cruise {
-                ramp_secs: config.ramp_secs,
-            },
             config,
-        )?;
-        p.release_at_end = true;
-        Ok(p)
+        )
     }
 
     /// The primitive timed as a tool path that starts at `start` (where the arm is commanded

@@ -2,7 +2,7 @@
 //! the task starts, the loop's arm set-up (nominal model, gains, inverse kinematics), and the
 //! recorder.
 
-use copre_manip::ArmSetup;
+use copre_manip::{ArmSetup, LoopSettings};
 use copre_motion::{IkConfig, IkSolver};
 use copre_robot::math::Isometry3;
 use copre_robot::{Arm, JointCommand};
@@ -12,7 +12,7 @@ use copre_sim::workcell::Workcell;
 
 use super::arms::{AppArm, ArmChoice, real_arx, sim_arm, virtual_arx};
 use super::models::LoadedModel;
-use super::recorder::{McapMeta, Outputs, Recorder};
+use super::recorder::{DrawnHeld, McapMeta, Outputs, Recorder};
 use crate::usage;
 
 /// How one episode runs: on which arm, with which seeds and limits, writing what.
@@ -45,6 +45,33 @@ pub struct Prepared {
     pub setup: ArmSetup,
     /// Where the arm rests, rad.
     pub q_start: Vec<f64>,
+}
+
+impl EpisodeSpec {
+    /// The loop's settings: rehearsal stops only in a contact-free scene.
+    pub fn loop_settings(&self, contact_free: bool) -> LoopSettings {
+        LoopSettings {
+            max_attempts: self.max_attempts,
+            rehearsal_stops: if contact_free {
+                self.rehearsal_stops
+            } else {
+                0
+            },
+            rehearsal_seed: self.seed,
+        }
+    }
+}
+
+impl Prepared {
+    /// Puts `grasp` in the simulated gripper and draws it as `drawn` until it is released.
+    ///
+    /// # Errors
+    /// A scene failure.
+    pub fn grasp(&mut self, grasp: copre_sim::Grasp, drawn: DrawnHeld) -> anyhow::Result<()> {
+        self.arm.set_grasp(grasp)?;
+        self.recorder.draw_held(drawn);
+        Ok(())
+    }
 }
 
 /// Builds the arm of `spec` at rest where its tool is at `start_tip` (a simulated arm) or where

@@ -7,7 +7,7 @@
 //! depth (its front within 5 mm of the insertion depth past the spines), and every standing book
 //! stayed upright (tilt under 10°).
 
-use copre_manip::{EpisodeReport, HeldObject, InsertTask, LoopSettings, run_insert};
+use copre_manip::{EpisodeReport, HeldObject, InsertTask, run_insert};
 use copre_planner::primitives::PrimitiveConfig;
 use copre_sim::shelf::ShelfScene;
 use copre_sim::workcell::Workcell;
@@ -204,12 +204,7 @@ pub fn run(
     let cell = Workcell::of(copre_sim::RobotKind::Arx);
     let task = believed_task(shelf, &cell);
     let scene_name = if scene.with_books { "books" } else { "free" };
-    let Prepared {
-        mut arm,
-        mut recorder,
-        setup,
-        q_start,
-    } = prepare(
+    let mut prepared = prepare(
         spec,
         &task.start_tip(),
         "copre_insert_book",
@@ -218,36 +213,36 @@ pub fn run(
         model,
     )?;
     let mut books = Vec::new();
-    if let Some(world) = arm.world_mut()
+    if let Some(world) = prepared.arm.world_mut()
         && scene.with_books
     {
         let (ids, drawn) = add_shelf(world, shelf)?;
         books = ids;
         for d in drawn {
-            recorder.draw(d);
+            prepared.recorder.draw(d);
         }
     }
-    arm.set_grasp(Grasp {
-        object: shelf.held_object(),
-        shape: shelf.held_shape(),
-        tip_from_object: shelf.tip_from_held,
-    })?;
-    recorder.draw_held(DrawnHeld {
-        shape: ObjectShape::Box {
-            half_extents_m: shelf.held_half_extents_m,
+    prepared.grasp(
+        Grasp {
+            object: shelf.held_object(),
+            shape: shelf.held_shape(),
+            tip_from_object: shelf.tip_from_held,
         },
-        tip_from_held: shelf.tip_from_held,
-        released_name: "inserted_book".into(),
-    });
-    let settings = LoopSettings {
-        max_attempts: spec.max_attempts,
-        rehearsal_stops: if scene.with_books {
-            0
-        } else {
-            spec.rehearsal_stops
+        DrawnHeld {
+            shape: ObjectShape::Box {
+                half_extents_m: shelf.held_half_extents_m,
+            },
+            tip_from_held: shelf.tip_from_held,
+            released_name: "inserted_book".into(),
         },
-        rehearsal_seed: spec.seed,
-    };
+    )?;
+    let Prepared {
+        mut arm,
+        mut recorder,
+        setup,
+        q_start,
+    } = prepared;
+    let settings = spec.loop_settings(!scene.with_books);
     let detector = model.detector(&setup.chain)?;
     let report = run_insert(
         arm.as_mut(),

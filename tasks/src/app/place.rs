@@ -6,7 +6,7 @@
 //! (tilt under 10°) and the cup never tilted past 10°. The cup is reported *tipped* when it
 //! tilted past 20° at any time.
 
-use copre_manip::{EpisodeReport, HeldObject, LoopSettings, PlaceTask, run_place};
+use copre_manip::{EpisodeReport, HeldObject, PlaceTask, run_place};
 use copre_planner::primitives::PrimitiveConfig;
 use copre_robot::math::Isometry3;
 use copre_sim::cup::{CupScene, tilt_rad};
@@ -195,12 +195,7 @@ pub fn run(
     let cell = Workcell::of(copre_sim::RobotKind::Arx);
     let task = believed_task(cup, &cell);
     let scene_name = if scene.with_cup { "cup" } else { "free" };
-    let Prepared {
-        mut arm,
-        mut recorder,
-        setup,
-        q_start,
-    } = prepare(
+    let mut prepared = prepare(
         spec,
         &task.start_tip(),
         "copre_place_cup",
@@ -209,36 +204,35 @@ pub fn run(
         model,
     )?;
     let mut cup_id: Option<ObjectId> = None;
-    if let Some(world) = arm.world_mut()
+    if let Some(world) = prepared.arm.world_mut()
         && scene.with_cup
     {
         let drawn = add_cup(world, cup)?;
         cup_id = Some(drawn.id);
-        recorder.draw(drawn);
+        prepared.recorder.draw(drawn);
     }
-    arm.set_grasp(Grasp {
-        object: cup.block_object(),
-        shape: cup.block_shape(),
-        tip_from_object: cup.tip_from_block,
-    })?;
     let [bx, by, bz] = cup.block_half_extents_m;
-    let block_shape = ObjectShape::Box {
-        half_extents_m: [bx, by, bz],
-    };
-    recorder.draw_held(DrawnHeld {
-        shape: block_shape,
-        tip_from_held: cup.tip_from_block,
-        released_name: "block".into(),
-    });
-    let settings = LoopSettings {
-        max_attempts: spec.max_attempts,
-        rehearsal_stops: if scene.with_cup {
-            0
-        } else {
-            spec.rehearsal_stops
+    prepared.grasp(
+        Grasp {
+            object: cup.block_object(),
+            shape: cup.block_shape(),
+            tip_from_object: cup.tip_from_block,
         },
-        rehearsal_seed: spec.seed,
-    };
+        DrawnHeld {
+            shape: ObjectShape::Box {
+                half_extents_m: [bx, by, bz],
+            },
+            tip_from_held: cup.tip_from_block,
+            released_name: "block".into(),
+        },
+    )?;
+    let Prepared {
+        mut arm,
+        mut recorder,
+        setup,
+        q_start,
+    } = prepared;
+    let settings = spec.loop_settings(!scene.with_cup);
     let detector = model.detector(&setup.chain)?;
     let report = run_place(
         arm.as_mut(),

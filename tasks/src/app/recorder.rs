@@ -255,7 +255,7 @@ impl Recorder {
             stop.t_secs,
             stop.f_hat_n
                 .map(|f| format!(
-                    ", estimated force on the arm f̂ = ({:+.2}, {:+.2}, {:+.2}) N, |f̂| = {:.2} N",
+                    ", estimated end-effector force f̂ = ({:+.2}, {:+.2}, {:+.2}) N, |f̂| = {:.2} N",
                     f.x,
                     f.y,
                     f.z,
