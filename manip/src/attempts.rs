@@ -11,9 +11,10 @@ use copre_planner::{
     Candidate, Event, FailedAttempt, MotionPrimitive, RankedCandidate, RetryMachine, State,
 };
 use copre_robot::Arm;
-use copre_robot::math::Isometry3;
+use copre_robot::math::{Isometry3, Vector3};
 
 use crate::episode::{ContactStop, Episode};
+use crate::held::HeldObject;
 use crate::observer::{LoopEvent, Observer};
 use crate::{Error, Result};
 
@@ -63,6 +64,50 @@ pub fn trim_end(path: &[Isometry3], trim_m: f64) -> Vec<Isometry3> {
 }
 
 impl Attempts {
+    /// The first attempt of an episode whose arm is commanded to `here`: at the candidate with
+    /// id 0 (the believed goal), carrying `held`, with an untouched `belief`; contacts are drawn
+    /// the held object's half depth ahead of its centre.
+    ///
+    /// # Errors
+    /// [`Error::InvalidTask`] naming `goal_field` when no candidate has id 0; a degenerate
+    /// held object.
+    #[allow(clippy::too_many_arguments)]
+    pub fn first(
+        belief: BeliefGrid,
+        held: &HeldObject,
+        candidates: Vec<Candidate>,
+        rank_config: RankConfig,
+        primitives: PrimitiveConfig,
+        free_trim_m: f64,
+        here: Isometry3,
+        goal_field: &'static str,
+    ) -> Result<Self> {
+        let current = candidates
+            .iter()
+            .find(|c| c.id == 0)
+            .cloned()
+            .ok_or_else(|| Error::InvalidTask {
+                field: goal_field,
+                problem: "gives no candidate to try first".into(),
+            })?;
+        let [hx, hy, hz] = held.half_extents_m;
+        Ok(Self {
+            belief,
+            geometry: RigidGeometry::cuboid(&Vector3::new(hx, hy, hz))?,
+            tip_from_held: held.tip_from_object,
+            candidates,
+            current,
+            failures: Vec::new(),
+            rank_config,
+            primitives,
+            free_trim_m,
+            contact_reach_m: hx,
+            traversed: Vec::new(),
+            last_stop: None,
+            here,
+        })
+    }
+
     /// Ranks the remaining candidates (best first) with `approach_of` giving each one's held
     /// object poses along its approach.
     ///

@@ -10,7 +10,7 @@
 //! remaining lateral offsets. A push that ends short of its depth by the measured tool pose (the
 //! book jammed against a spine, no detector to say so) aborts the task.
 
-use copre_belief::{BeliefConfig, BeliefGrid, GridConfig, RigidGeometry};
+use copre_belief::{BeliefConfig, BeliefGrid, GridConfig};
 use copre_detector::StreamingDetector;
 use copre_planner::candidates::{InsertionConfig, insertion_poses};
 use copre_planner::primitives::PrimitiveConfig;
@@ -214,34 +214,21 @@ pub fn run_insert<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
         &start_tip,
         "start: holding the book, detector warming up",
     )?;
-    let current = candidates
-        .iter()
-        .find(|c| c.id == 0)
-        .cloned()
-        .ok_or_else(|| Error::InvalidTask {
-            field: "lateral_offsets_m",
-            problem: "gave no insertion candidate".into(),
-        })?;
-    let [hx, hy, hz] = task.held.half_extents_m;
-    let mut att = Attempts {
-        belief: task.belief()?,
-        geometry: RigidGeometry::cuboid(&Vector3::new(hx, hy, hz))?,
-        tip_from_held: task.held.tip_from_object,
-        candidates,
-        current,
-        failures: Vec::new(),
-        // Failures count only for offsets within 3 mm: the belief carries the rest.
-        rank_config: RankConfig {
-            failure_length_m: 0.003,
-            ..RankConfig::default()
-        },
-        primitives: task.primitives.clone(),
-        free_trim_m: 0.01,
-        contact_reach_m: hx,
-        traversed: Vec::new(),
-        last_stop: None,
-        here: start_tip,
+    // Failures count only for offsets within 3 mm: the belief carries the rest.
+    let rank_config = RankConfig {
+        failure_length_m: 0.003,
+        ..RankConfig::default()
     };
+    let mut att = Attempts::first(
+        task.belief()?,
+        &task.held,
+        candidates,
+        rank_config,
+        task.primitives.clone(),
+        0.01,
+        start_tip,
+        "lateral_offsets_m",
+    )?;
     // The commanded offset that brings the measured tool onto the candidate's line.
     let mut correction = Vector3::zeros();
     let ranked = att.rank(&approach_of)?;

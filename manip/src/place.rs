@@ -9,7 +9,7 @@
 //! spots by the belief, their distance to the goal and the failures so far. The retry state
 //! machine bounds the attempts.
 
-use copre_belief::{BeliefConfig, BeliefGrid, GridConfig, RigidGeometry};
+use copre_belief::{BeliefConfig, BeliefGrid, GridConfig};
 use copre_detector::StreamingDetector;
 use copre_motion::IkSolver;
 use copre_planner::candidates::{PlacementConfig, SpotPattern, placement_spots};
@@ -198,30 +198,16 @@ pub fn run_place<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
         &start_tip,
         "start: holding the block, detector warming up",
     )?;
-    let current = candidates
-        .iter()
-        .find(|c| c.id == 0)
-        .cloned()
-        .ok_or_else(|| Error::InvalidTask {
-            field: "goal_xy_m",
-            problem: "is not reachable along the whole attempt".into(),
-        })?;
-    let [hx, hy, hz] = task.held.half_extents_m;
-    let mut att = Attempts {
-        belief: task.belief()?,
-        geometry: RigidGeometry::cuboid(&Vector3::new(hx, hy, hz))?,
-        tip_from_held: task.held.tip_from_object,
+    let mut att = Attempts::first(
+        task.belief()?,
+        &task.held,
         candidates,
-        current,
-        failures: Vec::new(),
-        rank_config: RankConfig::default(),
-        primitives: task.primitives.clone(),
-        free_trim_m: 0.03,
-        contact_reach_m: hx,
-        traversed: Vec::new(),
-        last_stop: None,
-        here: start_tip,
-    };
+        RankConfig::default(),
+        task.primitives.clone(),
+        0.03,
+        start_tip,
+        "goal_xy_m",
+    )?;
     let ranked = att.rank(&approach_of)?;
     ep.event(&LoopEvent::Candidates(&ranked))?;
     let mut released = false;

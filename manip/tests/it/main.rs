@@ -80,6 +80,24 @@ fn held(half_extents_m: [f64; 3], along_m: f64) -> HeldObject {
     }
 }
 
+/// The cup scene's placement as the robot believes it: a 4 cm block carried 5.5 cm above the
+/// table to (0.08, 0.25) m, two rings of alternative spots.
+fn place_task() -> PlaceTask {
+    PlaceTask {
+        goal_xy_m: [0.08, 0.25],
+        table_top_z_m: 0.0,
+        held: held([0.02; 3], 0.026),
+        tool_rotation: fingers_down(),
+        transport_clearance_m: 0.055,
+        release_clearance_m: 0.002,
+        approach_run_m: 0.10,
+        ring_radii_m: vec![0.05, 0.09],
+        spots_per_ring: 8,
+        primitives: PrimitiveConfig::default(),
+        depart_m: 0.05,
+    }
+}
+
 fn arm_at(start: &Isometry3) -> (KinematicArm, ArmSetup, Vec<f64>) {
     let chain = copre_robot::models::arx_l5().unwrap();
     let seed = [1.57, 1.57, 0.91, -0.91, 0.0, 1.57];
@@ -105,19 +123,7 @@ fn arm_at(start: &Isometry3) -> (KinematicArm, ArmSetup, Vec<f64>) {
 
 #[test]
 fn placement_retries_after_two_stops_and_places_on_a_plain_arm() {
-    let task = PlaceTask {
-        goal_xy_m: [0.08, 0.25],
-        table_top_z_m: 0.0,
-        held: held([0.02; 3], 0.026),
-        tool_rotation: fingers_down(),
-        transport_clearance_m: 0.055,
-        release_clearance_m: 0.002,
-        approach_run_m: 0.10,
-        ring_radii_m: vec![0.05, 0.09],
-        spots_per_ring: 8,
-        primitives: PrimitiveConfig::default(),
-        depart_m: 0.05,
-    };
+    let task = place_task();
     let (mut arm, setup, q0) = arm_at(&task.start_tip());
     let settings = LoopSettings {
         max_attempts: 5,
@@ -236,17 +242,9 @@ fn an_arm_without_a_gripper_stops_the_episode_with_an_error() {
         }
     }
     let task = PlaceTask {
-        goal_xy_m: [0.08, 0.25],
-        table_top_z_m: 0.0,
-        held: held([0.02; 3], 0.026),
-        tool_rotation: fingers_down(),
-        transport_clearance_m: 0.055,
-        release_clearance_m: 0.002,
-        approach_run_m: 0.10,
         ring_radii_m: vec![0.05],
         spots_per_ring: 4,
-        primitives: PrimitiveConfig::default(),
-        depart_m: 0.05,
+        ..place_task()
     };
     let (arm, setup, q0) = arm_at(&task.start_tip());
     let mut arm = NoGripper(arm);
