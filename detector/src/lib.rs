@@ -34,6 +34,7 @@ pub use self::method::{Method, MethodConfig, RobotKind, train_method};
 pub use self::method_predictor::{Architecture, MethodPredictor};
 pub use self::predictor::{TorquePredictor, TransformerPredictor};
 pub use self::stream::{
-    Decision, DetectorOutput, FaultKind, StreamingDetector, evaluate_run, score_run,
+    Decision, DetectorOutput, FROZEN_SIGNAL_SECS, FaultKind, FrozenSignal, StreamingDetector,
+    evaluate_run, score_run,
 };
 pub use self::train::{EpochReport, TrainConfig, TrainOutcome, TrainingSummary, train};

@@ -52,6 +52,34 @@ pub enum FaultKind {
         /// The time step, s (≤ 0).
         dt_secs: f64,
     },
+    /// The measured torque, or the measured position and velocity together, have not changed
+    /// by a single bit for `secs` while the commands moved: a driver that stopped updating its
+    /// readings (a stale signal is a fault, never a contact).
+    Frozen {
+        /// How long the reading has been frozen, s.
+        secs: f64,
+        /// Which reading.
+        signal: FrozenSignal,
+    },
+}
+
+/// Which reading of a [`FaultKind::Frozen`] fault stopped changing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FrozenSignal {
+    /// The torque reading.
+    Tau,
+    /// The position and velocity readings together.
+    PositionAndVelocity,
+}
+
+impl std::fmt::Display for FrozenSignal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Tau => "torque",
+            Self::PositionAndVelocity => "position and velocity",
+        })
+    }
 }
 
 /// The fault in words, for logs and summaries.
@@ -73,6 +101,11 @@ impl std::fmt::Display for FaultKind {
                 f,
                 "a sample whose time did not advance ({:.1} ms)",
                 1e3 * dt_secs
+            ),
+            Self::Frozen { secs, signal } => write!(
+                f,
+                "the measured {signal} has not changed for {secs:.2} s while the commands moved \
+                 (a driver that stopped updating)"
             ),
         }
     }
@@ -106,12 +139,65 @@ pub struct DetectorOutput {
     pub decision: Decision,
 }
 
+/// How long a reading may stay bit-identical while the commands move before it is a
+/// [`FaultKind::Frozen`] fault, s (the frozen signal must be flagged within 0.5 s; at the ARX's
+/// 31 Hz this is 8 samples, at 500 Hz 125).
+pub const FROZEN_SIGNAL_SECS: f64 = 0.25;
+
+/// Tracks whether the measured readings have stopped changing while the commands move.
+#[derive(Clone, Debug, Default)]
+struct Freeze {
+    /// The previous sample that passed the other checks.
+    prev: Option<Sample>,
+    /// Since when the torque reading is frozen, and whether the commands moved meanwhile.
+    tau: Option<(f64, bool)>,
+    /// The same for the position and velocity readings together.
+    q_qd: Option<(f64, bool)>,
+}
+
+impl Freeze {
+    /// Updates the runs with `s` (its time `t`); the frozen reading and for how long, when one
+    /// has been frozen for at least `limit_secs` while the commands moved.
+    fn check(&mut self, s: &Sample, t: f64, limit_secs: f64) -> Option<(FrozenSignal, f64)> {
+        let verdict = self.prev.as_ref().and_then(|p| {
+            let moved =
+                p.command.q_rad != s.command.q_rad || p.command.qd_rad_s != s.command.qd_rad_s;
+            let same_tau = p.state.tau_nm == s.state.tau_nm;
+            let same_q = p.state.q_rad == s.state.q_rad && p.state.qd_rad_s == s.state.qd_rad_s;
+            let t_prev = p.state.t_secs;
+            let mut found = None;
+            for (run, same, signal) in [
+                (&mut self.tau, same_tau, FrozenSignal::Tau),
+                (&mut self.q_qd, same_q, FrozenSignal::PositionAndVelocity),
+            ] {
+                *run = if same {
+                    let (since, any_move) = run.unwrap_or((t_prev, false));
+                    Some((since, any_move || moved))
+                } else {
+                    None
+                };
+                if let Some((since, true)) = *run
+                    && t - since >= limit_secs
+                    && found.is_none()
+                {
+                    found = Some((signal, t - since));
+                }
+            }
+            found
+        });
+        self.prev = Some(s.clone());
+        verdict
+    }
+}
+
 /// Checks samples for faults and tracks the length of the current good history.
 #[derive(Clone, Debug)]
 struct Gate {
     joints: usize,
     max_gap_secs: f64,
     last_t: Option<f64>,
+    frozen_secs: f64,
+    freeze: Freeze,
 }
 
 impl Gate {
@@ -146,7 +232,10 @@ impl Gate {
                     dt_secs: t - last,
                     max_secs: self.max_gap_secs,
                 }),
-                _ => Ok(()),
+                _ => match self.freeze.check(s, t, self.frozen_secs) {
+                    Some((signal, secs)) => Err(FaultKind::Frozen { secs, signal }),
+                    None => Ok(()),
+                },
             }
         };
         // A stale time never moves the clock back; any other finite time is the latest seen.
@@ -256,6 +345,8 @@ fn parts(artifact: &ModelArtifact, chain: &Chain) -> Result<Parts> {
             joints: c.joint_names.len(),
             max_gap_secs: GAP_PERIODS * c.sample_period_secs,
             last_t: None,
+            frozen_secs: FROZEN_SIGNAL_SECS,
+            freeze: Freeze::default(),
         },
         scorer: Scorer {
             stats: c.residual.clone(),
@@ -453,6 +544,67 @@ mod tests {
             joints: 2,
             max_gap_secs: 0.03,
             last_t: None,
+            frozen_secs: FROZEN_SIGNAL_SECS,
+            freeze: Freeze::default(),
+        }
+    }
+
+    /// A sample at `t` whose readings change with `k` (as a live driver's do), those named in
+    /// `frozen` holding their value at `k_frozen`; its command moves with `k` unless `still`.
+    fn live(t: f64, k: usize, k_frozen: usize, frozen: &[&str], still: bool) -> Sample {
+        let mut s = sample(t);
+        let at = |name: &str| 1e-3 * if frozen.contains(&name) { k_frozen } else { k } as f64;
+        let (x, y) = (at("tau"), at("q"));
+        s.state.tau_nm = vec![x, -x];
+        s.state.q_rad = vec![y, 2.0 * y];
+        s.state.qd_rad_s = vec![0.1 + y, 0.0];
+        if !still {
+            s.command.q_rad = vec![1e-3 * k as f64, 0.0];
+        }
+        s
+    }
+
+    /// A driver that stopped updating (q, q̇ and τ frozen for 1.9 s while time and the commands
+    /// went on) raised two false contacts and no fault; τ frozen alone raised one. Now either is
+    /// a fault within [`FROZEN_SIGNAL_SECS`] plus a sample, and holding still (no command moving)
+    /// with a reading that does not change is not.
+    #[test]
+    fn frozen_readings_are_a_fault_while_the_commands_move() {
+        // 50 Hz: inside the test gate's 30 ms gap bound.
+        let dt = 0.02;
+        for frozen in [&["tau", "q"][..], &["tau"], &["q"]] {
+            let mut g = gate();
+            let mut first_fault = None;
+            for k in 0..200 {
+                let t = k as f64 * dt;
+                let in_freeze = (1.0..2.9).contains(&t);
+                let k_frozen = (1.0 / dt) as usize;
+                // The command keeps moving while the readings are frozen.
+                let s = live(t, k, k_frozen, if in_freeze { frozen } else { &[] }, false);
+                match g.check(&s) {
+                    Err(FaultKind::Frozen { secs, .. }) => {
+                        assert!(in_freeze, "{frozen:?}: fault at {t}");
+                        assert!(secs >= FROZEN_SIGNAL_SECS);
+                        first_fault.get_or_insert(t);
+                    }
+                    Err(other) => panic!("{frozen:?}: {other:?} at {t}"),
+                    Ok(()) => {}
+                }
+            }
+            let t = first_fault.unwrap_or_else(|| panic!("{frozen:?}: no fault"));
+            assert!(
+                t - 1.0 < 0.5,
+                "{frozen:?}: flagged {:.3} s into the freeze",
+                t - 1.0
+            );
+        }
+        // Holding still: readings and commands constant, no fault.
+        let mut g = gate();
+        for k in 0..100 {
+            assert!(
+                g.check(&live(k as f64 * dt, k, 0, &["tau", "q"], true))
+                    .is_ok()
+            );
         }
     }
 

@@ -310,9 +310,22 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
         );
     };
     let mut last_t = 0.0;
+    // A run of faulty samples prints one line: its span and the first sample's fault.
+    let mut fault_run: Option<(f64, copre_detector::FaultKind)> = None;
     for o in &outs {
-        if matches!(o.decision, Decision::Fault(_)) {
-            faults += 1;
+        match (o.decision, fault_run) {
+            (Decision::Fault(kind), None) => {
+                faults += 1;
+                fault_run = Some((o.t_secs, kind));
+            }
+            (Decision::Fault(_), Some(_)) => faults += 1,
+            (_, Some((start, kind))) => {
+                println!(
+                    "fault {start:.3} s – {last_t:.3} s: {kind}; no contact is scored meanwhile"
+                );
+                fault_run = None;
+            }
+            (_, None) => {}
         }
         match (o.decision, &mut current) {
             (Decision::Contact, None) => {
@@ -339,6 +352,9 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
     }
     if let Some((s, p, f)) = current {
         end_event(s, last_t, p, f);
+    }
+    if let Some((start, kind)) = fault_run {
+        println!("fault {start:.3} s – {last_t:.3} s: {kind}; no contact is scored meanwhile");
     }
     println!("{events} contact event(s), {faults} faulty sample(s), gamma {gamma:.6}");
     if let Some(out) = &a.out {

@@ -97,3 +97,76 @@ fn the_shipped_g1_model_is_quiet_without_contact_and_detects_3_5_n() {
         ],
     );
 }
+
+/// A driver that stopped updating — q, q̇ and τ unchanged for 1.9 s while time and the commands
+/// went on — raised two false contacts and no fault with the shipped ARX model (τ frozen alone
+/// raised one). Now `copre detect` reports a fault within 0.5 s of the freeze and no contact.
+#[test]
+fn a_frozen_signal_is_a_fault_within_half_a_second_not_a_contact() {
+    use copre_robot::recording::{RecordingWriter, read_recording};
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("fresh");
+    copre_ok(&[
+        "sim",
+        "record",
+        "--robot",
+        "arx",
+        "--profile",
+        "quick",
+        "--seed",
+        "7",
+        "--runs-seed",
+        "11",
+        "--out",
+        data.to_str().unwrap(),
+    ]);
+    let rec = read_recording(&data.join("heldout_task_task_v040_r0.mcap")).unwrap();
+    for frozen_tau_only in [false, true] {
+        let out_path = dir.path().join(format!("frozen_{frozen_tau_only}.mcap"));
+        let mut w =
+            RecordingWriter::create(&out_path, &rec.meta, rec.urdf_text.as_deref()).unwrap();
+        // Freeze from the push's start (2.3 s), while the commands move, for 1.9 s.
+        let (t0, t1) = (2.3, 4.2);
+        let held = rec
+            .samples
+            .iter()
+            .find(|s| s.state.t_secs >= t0)
+            .unwrap()
+            .state
+            .clone();
+        let mut last_cmd = None;
+        for s in &rec.samples {
+            let mut state = s.state.clone();
+            if (t0..t1).contains(&state.t_secs) {
+                state.tau_nm.clone_from(&held.tau_nm);
+                if !frozen_tau_only {
+                    state.q_rad.clone_from(&held.q_rad);
+                    state.qd_rad_s.clone_from(&held.qd_rad_s);
+                }
+            }
+            if last_cmd.as_ref() != Some(&s.command) {
+                w.write_command(state.t_secs, &s.command).unwrap();
+                last_cmd = Some(s.command.clone());
+            }
+            w.write_state(&state).unwrap();
+        }
+        w.finish().unwrap();
+        let out = copre_ok(&[
+            "detect",
+            "--model",
+            "models/arx-copre",
+            out_path.to_str().unwrap(),
+        ]);
+        assert!(out.contains("0 contact event(s)"), "{out}");
+        let fault = out
+            .lines()
+            .find_map(|l| l.strip_prefix("fault "))
+            .unwrap_or_else(|| panic!("no fault reported:\n{out}"));
+        let start: f64 = fault.split_whitespace().next().unwrap().parse().unwrap();
+        assert!(
+            start >= t0 && start < t0 + 0.5,
+            "fault at {start} s:\n{out}"
+        );
+        assert!(fault.contains("has not changed"), "{out}");
+    }
+}
