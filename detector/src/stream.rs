@@ -52,9 +52,9 @@ pub enum FaultKind {
         /// The time step, s (≤ 0).
         dt_secs: f64,
     },
-    /// The measured torque, or the measured position and velocity together, have not changed
-    /// by a single bit for `secs` while the commands moved: a driver that stopped updating its
-    /// readings (a stale signal is a fault, never a contact).
+    /// The measured torque has not changed by a single bit for `secs` while the commands
+    /// moved: a driver that stopped updating its readings (a stale signal is a fault, never a
+    /// contact).
     Frozen {
         /// How long the reading has been frozen, s.
         secs: f64,
@@ -66,18 +66,16 @@ pub enum FaultKind {
 /// Which reading of a [`FaultKind::Frozen`] fault stopped changing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
 pub enum FrozenSignal {
     /// The torque reading.
     Tau,
-    /// The position and velocity readings together.
-    PositionAndVelocity,
 }
 
 impl std::fmt::Display for FrozenSignal {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
             Self::Tau => "torque",
-            Self::PositionAndVelocity => "position and velocity",
         })
     }
 }
@@ -144,46 +142,40 @@ pub struct DetectorOutput {
 /// 31 Hz this is 8 samples, at 500 Hz 125).
 pub const FROZEN_SIGNAL_SECS: f64 = 0.25;
 
-/// Tracks whether the measured readings have stopped changing while the commands move.
+/// Tracks whether the torque reading has stopped changing while the commands move.
+///
+/// Only the torque is watched: a current-derived torque carries the current sensor's noise and
+/// never repeats bit for bit while the arm is driven, whereas an encoder legitimately reads the
+/// same position for a while when gearbox stiction holds a slowly commanded joint (the
+/// simulated ARX does this at the start of every slow move). A driver that stops updating
+/// freezes its torque with everything else.
 #[derive(Clone, Debug, Default)]
 struct Freeze {
     /// The previous sample that passed the other checks.
     prev: Option<Sample>,
-    /// Since when the torque reading is frozen, and whether the commands moved meanwhile.
-    tau: Option<(f64, bool)>,
-    /// The same for the position and velocity readings together.
-    q_qd: Option<(f64, bool)>,
+    /// While the torque reading repeats: since when the commands have moved (`None`: they
+    /// have not moved yet in this run).
+    moving_since: Option<Option<f64>>,
 }
 
 impl Freeze {
-    /// Updates the runs with `s` (its time `t`); the frozen reading and for how long, when one
-    /// has been frozen for at least `limit_secs` while the commands moved.
+    /// Updates the run with `s` (its time `t`); how long the torque has been frozen while the
+    /// commands moved, when that is at least `limit_secs`.
     fn check(&mut self, s: &Sample, t: f64, limit_secs: f64) -> Option<(FrozenSignal, f64)> {
         let verdict = self.prev.as_ref().and_then(|p| {
             let moved =
                 p.command.q_rad != s.command.q_rad || p.command.qd_rad_s != s.command.qd_rad_s;
-            let same_tau = p.state.tau_nm == s.state.tau_nm;
-            let same_q = p.state.q_rad == s.state.q_rad && p.state.qd_rad_s == s.state.qd_rad_s;
-            let t_prev = p.state.t_secs;
-            let mut found = None;
-            for (run, same, signal) in [
-                (&mut self.tau, same_tau, FrozenSignal::Tau),
-                (&mut self.q_qd, same_q, FrozenSignal::PositionAndVelocity),
-            ] {
-                *run = if same {
-                    let (since, any_move) = run.unwrap_or((t_prev, false));
-                    Some((since, any_move || moved))
-                } else {
-                    None
-                };
-                if let Some((since, true)) = *run
-                    && t - since >= limit_secs
-                    && found.is_none()
-                {
-                    found = Some((signal, t - since));
-                }
+            if p.state.tau_nm != s.state.tau_nm {
+                self.moving_since = None;
+                return None;
             }
-            found
+            let since = self.moving_since.get_or_insert(None);
+            if moved && since.is_none() {
+                *since = Some(p.state.t_secs);
+            }
+            since
+                .filter(|&t0| t - t0 >= limit_secs)
+                .map(|t0| (FrozenSignal::Tau, t - t0))
         });
         self.prev = Some(s.clone());
         verdict
@@ -566,13 +558,15 @@ mod tests {
 
     /// A driver that stopped updating (q, q̇ and τ frozen for 1.9 s while time and the commands
     /// went on) raised two false contacts and no fault; τ frozen alone raised one. Now either is
-    /// a fault within [`FROZEN_SIGNAL_SECS`] plus a sample, and holding still (no command moving)
-    /// with a reading that does not change is not.
+    /// a fault within [`FROZEN_SIGNAL_SECS`] plus a sample. Holding still (no command moving)
+    /// with readings that do not change is not, nor is a position held by stiction while the
+    /// torque reading lives, nor a freeze that began at rest and is broken once the command
+    /// moves.
     #[test]
     fn frozen_readings_are_a_fault_while_the_commands_move() {
         // 50 Hz: inside the test gate's 30 ms gap bound.
         let dt = 0.02;
-        for frozen in [&["tau", "q"][..], &["tau"], &["q"]] {
+        for frozen in [&["tau", "q"][..], &["tau"]] {
             let mut g = gate();
             let mut first_fault = None;
             for k in 0..200 {
@@ -597,6 +591,23 @@ mod tests {
                 "{frozen:?}: flagged {:.3} s into the freeze",
                 t - 1.0
             );
+        }
+        // The position alone frozen (stiction) while the torque reading lives: no fault.
+        let mut g = gate();
+        for k in 0..100 {
+            assert!(g.check(&live(k as f64 * dt, k, 0, &["q"], false)).is_ok());
+        }
+        // Frozen at rest for 1 s, then the command moves and the torque comes alive within
+        // 0.2 s: no fault (the time at rest does not count).
+        let mut g = gate();
+        for k in 0..100 {
+            let t = k as f64 * dt;
+            let s = if t < 1.2 {
+                live(t, k, 0, &["tau", "q"], t < 1.0)
+            } else {
+                live(t, k, 0, &[], false)
+            };
+            assert!(g.check(&s).is_ok(), "fault at {t}");
         }
         // Holding still: readings and commands constant, no fault.
         let mut g = gate();

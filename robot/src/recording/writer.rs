@@ -50,6 +50,37 @@ impl std::fmt::Debug for RecordingWriter {
     }
 }
 
+/// A temporary recording (`.NAME.RANDOM.partial`) untouched for this long belongs to a writer
+/// that was killed before it could finish or clean up, s.
+pub const STALE_PARTIAL_SECS: u64 = 60;
+
+/// Removes the temporary recordings in `dir` that no writer has touched for
+/// [`STALE_PARTIAL_SECS`] (left by a writer killed with SIGKILL, which cannot clean up). A
+/// writer that is alive writes its file continuously, so its own is never that old. Best
+/// effort: a file that cannot be inspected or removed is left alone.
+fn remove_stale_partials(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let now = std::time::SystemTime::now();
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if !(name.starts_with('.') && name.ends_with(".partial")) {
+            continue;
+        }
+        let stale = entry
+            .metadata()
+            .and_then(|m| m.modified())
+            .ok()
+            .and_then(|t| now.duration_since(t).ok())
+            .is_some_and(|age| age.as_secs() >= STALE_PARTIAL_SECS);
+        if stale && entry.file_type().is_ok_and(|t| t.is_file()) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
 impl RecordingWriter {
     /// Starts a recording that will appear at `path` on [`finish`](Self::finish): writes the
     /// `copre` metadata and, if given, the URDF on `/robot_description` at time 0.
@@ -185,7 +216,8 @@ impl RecordingWriter {
             .map_err(|e| self.mcap_error(e))
     }
 
-    /// The writer itself: a temporary file beside `path` and fixed MCAP options.
+    /// The writer itself: a temporary file beside `path` (stale ones of killed writers in the
+    /// same folder are removed first) and fixed MCAP options.
     fn open(path: &Path, joint_names: Vec<String>, profile: &str) -> Result<Self> {
         if path.is_dir() {
             return Err(recording_error(
@@ -201,6 +233,7 @@ impl RecordingWriter {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
+        remove_stale_partials(&dir);
         let prefix = format!(".{name}.");
         let mut builder = tempfile::Builder::new();
         builder.prefix(&prefix).suffix(".partial");
@@ -611,6 +644,38 @@ mod tests {
             producer: "writer unit test".into(),
             extra: BTreeMap::new(),
         }
+    }
+
+    /// `kill -9` during `copre sim record` or `import csv` left hidden `.NAME.*.partial` files
+    /// (up to 51 MB) that later runs never removed. The next writer in the folder removes those
+    /// untouched for a minute, and leaves a live writer's fresh one and other files alone.
+    #[test]
+    fn the_next_writer_removes_stale_partials_of_killed_writers() {
+        let dir = tempfile::tempdir().unwrap();
+        let old = dir.path().join(".run.mcap.abc123.partial");
+        let fresh = dir.path().join(".other.mcap.def456.partial");
+        let mine = dir.path().join("notes.partial");
+        for p in [&old, &fresh, &mine] {
+            std::fs::write(p, b"half a recording").unwrap();
+        }
+        let long_ago =
+            std::time::SystemTime::now() - std::time::Duration::from_secs(STALE_PARTIAL_SECS + 5);
+        for p in [&old, &mine] {
+            std::fs::File::options()
+                .write(true)
+                .open(p)
+                .unwrap()
+                .set_modified(long_ago)
+                .unwrap();
+        }
+        let w = RecordingWriter::create(&dir.path().join("run.mcap"), &meta(), None).unwrap();
+        assert!(!old.exists(), "the stale partial is still there");
+        assert!(fresh.exists(), "a fresh partial was removed");
+        assert!(
+            mine.exists(),
+            "a file that is not a hidden partial was removed"
+        );
+        w.finish().unwrap();
     }
 
     #[test]
