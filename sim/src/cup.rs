@@ -5,7 +5,7 @@
 //! rubbery base), so whether it slides, rocks or tips over when the carried block pushes it is
 //! decided by the engine: with its centre of mass at half height it tips, rather than slides,
 //! when pushed above `r/μ` (about 5 cm up for the defaults). The block is held in the closed
-//! gripper as part of the kinematic end effector ([`crate::SimArm::set_held_object`]), so its
+//! gripper as part of the kinematic end effector ([`crate::ArmWorld::set_grasp`]), so its
 //! contact force acts on the plant as a fingertip contact does.
 //!
 //! Frames: world = the ARX base frame; the table top is at z = 0 ([`crate::workcell`]). The

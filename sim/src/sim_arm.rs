@@ -1,7 +1,8 @@
 //! [`SimArm`]: a simulated ARX L5 or G1 right arm behind the [`Arm`] interface: the plant, its
 //! control stack, the scene it acts in, and the user loop's timing.
 //!
-//! # One plant step (`h` = the scene's step, 1 ms)
+//! # One plant step (`h` = the scene's step, 1 ms; steps 2 and 3 are [`crate::ArmWorld::step`],
+//! which the virtual CAN bus shares)
 //! 1. The motors' drives at the true state (the MIT law of the setpoints they hold).
 //! 2. The plant advances under them, friction, gravity (turned by the torso's sway on the G1) and
 //!    the contact load the engine computed in the previous step ([`ArmPlant::step`]).
