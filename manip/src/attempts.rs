@@ -13,9 +13,10 @@ use copre_planner::{
 use copre_robot::Arm;
 use copre_robot::math::{Isometry3, Vector3};
 
-use crate::episode::{ContactStop, Episode};
+use crate::episode::{ContactStop, Episode, Outcome};
 use crate::held::HeldObject;
 use crate::observer::{LoopEvent, Observer};
+use crate::report::fault_abort;
 use crate::{Error, Result};
 
 /// How long the arm holds still after a stop, s.
@@ -243,6 +244,30 @@ impl Attempts {
         }
         Ok(())
     }
+}
+
+/// Reports a guarded motion's end to `machine`: `done` when it completed, a contact, or an abort
+/// for a detector fault.
+pub(crate) fn on_motion(
+    outcome: Outcome,
+    att: &mut Attempts,
+    machine: &mut RetryMachine,
+    done: Event,
+) -> Result<()> {
+    match outcome {
+        Outcome::Completed => {
+            machine.on_event(done)?;
+        }
+        Outcome::Contact(s) => {
+            att.stopped(s);
+            machine.on_event(Event::Contact)?;
+        }
+        Outcome::Fault(s, kind) => {
+            att.here = s.world_from_tip_cmd;
+            machine.on_event(fault_abort(kind))?;
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -15,20 +15,17 @@ use copre_detector::StreamingDetector;
 use copre_planner::candidates::{InsertionConfig, insertion_poses};
 use copre_planner::primitives::PrimitiveConfig;
 use copre_planner::rank::RankConfig;
-use copre_planner::{
-    Candidate, Event, MotionPrimitive, RetryMachine, RetryPolicy, State, TaskKind,
-};
+use copre_planner::{Candidate, Event, MotionPrimitive, RetryMachine, State, TaskKind};
 use copre_robot::Arm;
 use copre_robot::math::{Isometry3, UnitQuaternion, Vector3};
 use rand::{Rng as _, SeedableRng as _};
 use rand_chacha::ChaCha8Rng;
 
-use crate::attempts::Attempts;
+use crate::attempts::{Attempts, on_motion};
 use crate::episode::{ArmSetup, Episode, Outcome};
 use crate::held::HeldObject;
 use crate::observer::{LoopEvent, Observer};
-use crate::place::on_motion;
-use crate::report::{EpisodeReport, LoopSettings, start_and_warm_up};
+use crate::report::{EpisodeReport, LoopSettings, close_episode, retry_machine, start_and_warm_up};
 use crate::{Error, Result};
 
 /// What the robot believes about the insertion: where the gap is, where the spines are, what it
@@ -202,12 +199,7 @@ pub fn run_insert<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
             0.03,
         )
     };
-    let mut machine = RetryMachine::new(
-        TaskKind::Insert,
-        RetryPolicy {
-            max_attempts: settings.max_attempts,
-        },
-    )?;
+    let mut machine = retry_machine(TaskKind::Insert, settings)?;
     let start_tip = task.start_tip();
     start_and_warm_up(
         &mut ep,
@@ -273,9 +265,7 @@ pub fn run_insert<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
             other => att.step(&other, &mut ep, &mut machine, &approach_of)?,
         }
     }
-    let report = EpisodeReport::new(&machine, released, ep.stats().clone(), ep.t_secs());
-    ep.note(&report.closing_line())?;
-    Ok(report)
+    close_episode(&mut ep, &machine, released)
 }
 
 /// The transfer to the pre-insertion pose, the settle, and the guarded correction from the

@@ -15,19 +15,17 @@ use copre_motion::IkSolver;
 use copre_planner::candidates::{PlacementConfig, SpotPattern, placement_spots};
 use copre_planner::primitives::PrimitiveConfig;
 use copre_planner::rank::RankConfig;
-use copre_planner::{
-    Candidate, Event, MotionPrimitive, RetryMachine, RetryPolicy, State, TaskKind,
-};
+use copre_planner::{Candidate, Event, MotionPrimitive, State, TaskKind};
 use copre_robot::Arm;
 use copre_robot::math::{Isometry3, UnitQuaternion, Vector3};
 use rand::{Rng as _, SeedableRng as _};
 use rand_chacha::ChaCha8Rng;
 
-use crate::attempts::Attempts;
+use crate::attempts::{Attempts, on_motion};
 use crate::episode::{ArmSetup, Episode, Outcome};
 use crate::held::HeldObject;
 use crate::observer::{LoopEvent, Observer};
-use crate::report::{EpisodeReport, LoopSettings, fault_abort, start_and_warm_up};
+use crate::report::{EpisodeReport, LoopSettings, close_episode, retry_machine, start_and_warm_up};
 use crate::{Error, Result};
 
 /// What the robot believes about the placement: where the block should go, what it holds and how,
@@ -186,12 +184,7 @@ pub fn run_place<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
             0.03,
         )
     };
-    let mut machine = RetryMachine::new(
-        TaskKind::Place,
-        RetryPolicy {
-            max_attempts: settings.max_attempts,
-        },
-    )?;
+    let mut machine = retry_machine(TaskKind::Place, settings)?;
     let start_tip = task.start_tip();
     start_and_warm_up(
         &mut ep,
@@ -253,9 +246,7 @@ pub fn run_place<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
             other => att.step(&other, &mut ep, &mut machine, &approach_of)?,
         }
     }
-    let report = EpisodeReport::new(&machine, released, ep.stats().clone(), ep.t_secs());
-    ep.note(&report.closing_line())?;
-    Ok(report)
+    close_episode(&mut ep, &machine, released)
 }
 
 /// The transfer to the attempt's start and the guarded approach over the spot, the approach
@@ -281,28 +272,4 @@ fn approach<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
         }
     }
     Ok(outcome)
-}
-
-/// Reports a guarded motion's end to `machine`: `done` when it completed, a contact, or an abort
-/// for a detector fault.
-pub(crate) fn on_motion(
-    outcome: Outcome,
-    att: &mut Attempts,
-    machine: &mut RetryMachine,
-    done: Event,
-) -> Result<()> {
-    match outcome {
-        Outcome::Completed => {
-            machine.on_event(done)?;
-        }
-        Outcome::Contact(s) => {
-            att.stopped(s);
-            machine.on_event(Event::Contact)?;
-        }
-        Outcome::Fault(s, kind) => {
-            att.here = s.world_from_tip_cmd;
-            machine.on_event(fault_abort(kind))?;
-        }
-    }
-    Ok(())
 }

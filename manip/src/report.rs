@@ -2,7 +2,7 @@
 //! statistics), the settings every task shares, and the start every task makes.
 
 use copre_detector::FaultKind;
-use copre_planner::{Event, MotionPrimitive, RetryMachine, State};
+use copre_planner::{Event, MotionPrimitive, RetryMachine, RetryPolicy, State, TaskKind};
 use copre_robot::Arm;
 use copre_robot::math::Isometry3;
 
@@ -87,6 +87,33 @@ impl EpisodeReport {
     pub fn closing_line(&self) -> String {
         format!("the task is {}", self.final_state)
     }
+}
+
+/// Ends an episode: the report of `machine`'s end, and its last log line.
+///
+/// # Errors
+/// The observer's failure.
+pub fn close_episode<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
+    ep: &mut Episode<'_, A, O>,
+    machine: &RetryMachine,
+    released: bool,
+) -> Result<EpisodeReport> {
+    let report = EpisodeReport::new(machine, released, ep.stats().clone(), ep.t_secs());
+    ep.note(&report.closing_line())?;
+    Ok(report)
+}
+
+/// A retry machine for `task` bounded by `settings`' attempts.
+///
+/// # Errors
+/// The planner's refusal of the policy (no attempts).
+pub fn retry_machine(task: TaskKind, settings: &LoopSettings) -> Result<RetryMachine> {
+    Ok(RetryMachine::new(
+        task,
+        RetryPolicy {
+            max_attempts: settings.max_attempts,
+        },
+    )?)
 }
 
 /// The abort event for a detector fault.
