@@ -8,7 +8,8 @@ use copre_belief::{BeliefGrid, ContactObservation, RigidGeometry};
 use copre_planner::primitives::PrimitiveConfig;
 use copre_planner::rank::{RankConfig, rank};
 use copre_planner::{
-    Candidate, Event, FailedAttempt, MotionPrimitive, RankedCandidate, RetryMachine, State,
+    Candidate, Event, FailedAttempt, MotionPrimitive, OffsetBelief, RankedCandidate, RetryMachine,
+    State,
 };
 use copre_robot::Arm;
 use copre_robot::math::{Isometry3, Vector3};
@@ -50,6 +51,9 @@ pub struct Attempts {
     pub last_stop: Option<ContactStop>,
     /// The tool pose the arm is commanded to now.
     pub here: Isometry3,
+    /// A belief over the candidates' lateral offset (`offset_in_goal_m.x`) that ranks them
+    /// instead of the grid (the grid still takes every observation); none: the grid ranks.
+    pub offset_belief: Option<OffsetBelief>,
 }
 
 /// `path` without its last `trim_m` of translation.
@@ -106,6 +110,7 @@ impl Attempts {
             traversed: Vec::new(),
             last_stop: None,
             here,
+            offset_belief: None,
         })
     }
 
@@ -118,6 +123,9 @@ impl Attempts {
         &self,
         approach_of: &impl Fn(&Candidate) -> Vec<Isometry3>,
     ) -> Result<Vec<RankedCandidate>> {
+        if let Some(b) = &self.offset_belief {
+            return Ok(b.rank(&self.candidates, |c| c.features.offset_in_goal_m.x));
+        }
         Ok(rank(
             &self.candidates,
             &self.belief,
@@ -214,6 +222,9 @@ impl Attempts {
                 obs = obs.with_force(-f);
             }
             self.belief.observe_contact(&obs)?;
+            if let Some(b) = &mut self.offset_belief {
+                b.observe_blocked(self.current.features.offset_in_goal_m.x);
+            }
             self.failures.push(FailedAttempt {
                 world_from_target: self.current.world_from_target,
             });

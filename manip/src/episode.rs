@@ -41,6 +41,17 @@ pub enum Outcome {
     Fault(ContactStop, FaultKind),
 }
 
+/// What stops a motion besides its end.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Watch {
+    /// Nothing (faults included: the detector is not asked).
+    Off,
+    /// A confirmed contact or a fault.
+    Confirmed,
+    /// A normalised score at or above the value, or a fault.
+    ScoreBelow(f64),
+}
+
 /// Where and how a motion stopped.
 #[derive(Clone, Debug)]
 pub struct ContactStop {
@@ -218,6 +229,27 @@ impl<'a, A: Arm + ?Sized, O: Observer<A> + ?Sized> Episode<'a, A, O> {
         watch: bool,
         planned_stop_secs: Option<f64>,
     ) -> Result<Outcome> {
+        let watch = if watch { Watch::Confirmed } else { Watch::Off };
+        self.run_watched(path, watch, planned_stop_secs)
+    }
+
+    /// Runs `path` to its end, or until the detector's normalised score reaches `score_cap`
+    /// (reported as a contact) or it faults. The K-consecutive confirmation is not applied:
+    /// this is for a motion that goes on through a contact already confirmed, as long as the
+    /// contact stays light.
+    ///
+    /// # Errors
+    /// As [`Episode::run`].
+    pub fn run_capped(&mut self, path: &CartesianPath, score_cap: f64) -> Result<Outcome> {
+        self.run_watched(path, Watch::ScoreBelow(score_cap), None)
+    }
+
+    fn run_watched(
+        &mut self,
+        path: &CartesianPath,
+        watch: Watch,
+        planned_stop_secs: Option<f64>,
+    ) -> Result<Outcome> {
         let t0 = self.arm.now_secs();
         self.streamer.restart_at();
         let mut traversed = vec![*path.start()];
@@ -227,23 +259,35 @@ impl<'a, A: Arm + ?Sized, O: Observer<A> + ?Sized> Episode<'a, A, O> {
             traversed.push(path.pose_at(tp));
             let mut stop: Option<(f64, Option<Vector3>)> = None;
             let mut fault = None;
-            if watch && let Some(o) = out {
+            if watch != Watch::Off
+                && let Some(o) = out
+            {
                 if let Some(n) = o.normalized {
                     self.stats.max_normalized = self.stats.max_normalized.max(n);
                 }
+                let over_cap = match watch {
+                    Watch::ScoreBelow(cap) => o.normalized.is_some_and(|n| n >= cap),
+                    Watch::Off | Watch::Confirmed => false,
+                };
                 match o.decision {
-                    Decision::Contact => {
+                    Decision::Fault(kind) => {
+                        fault = Some(kind);
+                        stop = Some((o.t_secs, None));
+                    }
+                    Decision::Contact if watch == Watch::Confirmed => {
                         self.stats.first_detection_secs.get_or_insert(o.t_secs);
                         stop = Some((
                             o.t_secs,
                             o.force_world_n.map(|f| Vector3::new(f[0], f[1], f[2])),
                         ));
                     }
-                    Decision::Fault(kind) => {
-                        fault = Some(kind);
-                        stop = Some((o.t_secs, None));
+                    _ if over_cap => {
+                        stop = Some((
+                            o.t_secs,
+                            o.force_world_n.map(|f| Vector3::new(f[0], f[1], f[2])),
+                        ));
                     }
-                    Decision::WarmingUp | Decision::NoContact => {}
+                    Decision::Contact | Decision::WarmingUp | Decision::NoContact => {}
                 }
             }
             if stop.is_none() && planned_stop_secs.is_some_and(|t| tp >= t) {

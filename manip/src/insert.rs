@@ -15,14 +15,16 @@ use copre_detector::StreamingDetector;
 use copre_planner::candidates::{InsertionConfig, insertion_poses};
 use copre_planner::primitives::PrimitiveConfig;
 use copre_planner::rank::RankConfig;
-use copre_planner::{Candidate, Event, MotionPrimitive, RetryMachine, State, TaskKind};
+use copre_planner::{
+    Candidate, Event, MotionPrimitive, OffsetBelief, RetryMachine, State, TaskKind,
+};
 use copre_robot::Arm;
 use copre_robot::math::{Isometry3, UnitQuaternion, Vector3};
 use rand::{Rng as _, SeedableRng as _};
 use rand_chacha::ChaCha8Rng;
 
 use crate::attempts::{Attempts, on_motion};
-use crate::episode::{ArmSetup, Episode, Outcome};
+use crate::episode::{ArmSetup, ContactStop, Episode, Outcome};
 use crate::held::HeldObject;
 use crate::observer::{LoopEvent, Observer};
 use crate::report::{EpisodeReport, LoopSettings, close_episode, retry_machine, start_and_warm_up};
@@ -63,6 +65,100 @@ pub struct InsertTask {
     pub depth_tolerance_m: f64,
     /// How high the tool lifts after the release, m.
     pub depart_m: f64,
+    /// How a push goes on through a light contact at the row's entrance (none: every confirmed
+    /// contact stops the push).
+    pub entry: Option<CompliantEntry>,
+    /// What the robot believes of the gap besides its centre (none: the occupancy grid ranks
+    /// the retries).
+    pub gap: Option<GapPrior>,
+}
+
+/// What the robot believes of the gap besides where its centre is: with it the retries are
+/// ranked by a [`copre_planner::OffsetBelief`] over the gap's offset (the row has one gap, so a
+/// blocked push makes its neighbours likelier), not by the grid's independent cells.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GapPrior {
+    /// The gap's believed width, m (wider than the held book).
+    pub width_m: f64,
+    /// How far the gap's centre may be from where it is believed, m.
+    pub half_range_m: f64,
+    /// The probability that a push that fits is blocked anyway, in (0, 1).
+    pub blocked_when_fitting: f64,
+}
+
+impl GapPrior {
+    /// The belief over the gap's offset before any push, for a held book of half thickness
+    /// `half_thickness_m`.
+    fn belief(&self, half_thickness_m: f64) -> Result<OffsetBelief> {
+        let fit_m = 0.5 * self.width_m - half_thickness_m;
+        if !(fit_m.is_finite() && fit_m > 0.0) {
+            return Err(Error::InvalidTask {
+                field: "gap.width_m",
+                problem: format!(
+                    "is {} m, expected more than the held book's thickness {} m",
+                    self.width_m,
+                    2.0 * half_thickness_m
+                ),
+            });
+        }
+        Ok(OffsetBelief::uniform(
+            self.half_range_m,
+            fit_m,
+            self.blocked_when_fitting,
+        )?)
+    }
+}
+
+/// A compliant entry: a contact confirmed while the held book's front is at the row's entrance
+/// may be a near-fit's graze, the book rubbing a neighbour's corner and sliding in, or a jam
+/// against a spine. The push goes on in short probes, each kept only while the *measured* book
+/// advances by at least `min_progress` of what was commanded (a blocked book stops advancing, a
+/// grazing one, pressed a little harder, slides in) and the detector's normalised score stays
+/// under `score_cap`; the probe that fails is the contact that stops the attempt, and the arm
+/// backs off to where that probe began. A blocked probe presses at most its length into the
+/// position loop's stiffness.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompliantEntry {
+    /// A contact confirmed with the book's measured front within this distance of the spines
+    /// (before or past them) is felt through, m; anywhere else it stops the push.
+    pub entry_window_m: f64,
+    /// Length of each probe, m.
+    pub probe_m: f64,
+    /// Least fraction of a probe's commanded advance the measured book must make, in (0, 1].
+    pub min_progress: f64,
+    /// A normalised score (score / γ) at or above this stops the push at once, > 1.
+    pub score_cap: f64,
+}
+
+impl CompliantEntry {
+    fn check(&self) -> Result<()> {
+        let bad = |field, problem: String| Err(Error::InvalidTask { field, problem });
+        if !(self.entry_window_m.is_finite() && self.entry_window_m >= 0.0) {
+            return bad(
+                "entry.entry_window_m",
+                format!("is {}, expected a finite value ≥ 0", self.entry_window_m),
+            );
+        }
+        if !(self.probe_m.is_finite() && self.probe_m > 0.0) {
+            return bad(
+                "entry.probe_m",
+                format!("is {}, expected a finite value > 0", self.probe_m),
+            );
+        }
+        if !(self.min_progress > 0.0 && self.min_progress <= 1.0) {
+            return bad(
+                "entry.min_progress",
+                format!("is {}, expected a value in (0, 1]", self.min_progress),
+            );
+        }
+        if !(self.score_cap.is_finite() && self.score_cap > 1.0) {
+            return bad(
+                "entry.score_cap",
+                format!("is {}, expected a finite value > 1", self.score_cap),
+            );
+        }
+        Ok(())
+    }
 }
 
 /// The slot frame of the planner's insertion candidates: x across the row (world +y, the
@@ -144,6 +240,9 @@ impl InsertTask {
         }
         self.held.check()?;
         self.primitives.validate()?;
+        if let Some(e) = &self.entry {
+            e.check()?;
+        }
         Ok(())
     }
 
@@ -221,6 +320,11 @@ pub fn run_insert<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
         start_tip,
         "lateral_offsets_m",
     )?;
+    att.offset_belief = task
+        .gap
+        .as_ref()
+        .map(|g| g.belief(task.held.half_extents_m[1]))
+        .transpose()?;
     // The commanded offset that brings the measured tool onto the candidate's line.
     let mut correction = Vector3::zeros();
     let ranked = att.rank(&approach_of)?;
@@ -252,7 +356,14 @@ pub fn run_insert<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
                 let planned = settings
                     .rehearse(machine.attempts())
                     .then(|| stop_rng.random_range(0.3..0.95) * push.duration_secs());
-                match ep.run_until(&push, true, planned)? {
+                let first = ep.run_until(&push, true, planned)?;
+                let outcome = match (&task.entry, first) {
+                    (Some(entry), Outcome::Contact(stop)) if planned.is_none() => {
+                        feel_through(&mut ep, task, entry, stop, &goal)?
+                    }
+                    (_, other) => other,
+                };
+                match outcome {
                     Outcome::Completed => {
                         att.traversed.push(goal);
                         att.here = goal;
@@ -303,6 +414,84 @@ fn approach<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
     Ok((outcome, correction))
 }
 
+/// The x of the held book's front with the tool at `world_from_tip`, m.
+fn book_front_x(task: &InsertTask, world_from_tip: &Isometry3) -> f64 {
+    (world_from_tip * task.held.tip_from_object).translation.x + task.held.half_extents_m[0]
+}
+
+/// A push stopped by `stop`, confirmed on the way to `goal`: goes on through it in probes when
+/// the book is at the row's entrance (see [`CompliantEntry`]). Returns how the push ended: run
+/// to `goal`, or the contact that stops the attempt (with the whole push's traversed poses).
+fn feel_through<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
+    ep: &mut Episode<'_, A, O>,
+    task: &InsertTask,
+    entry: &CompliantEntry,
+    stop: ContactStop,
+    goal: &Isometry3,
+) -> Result<Outcome> {
+    let front = book_front_x(task, &stop.world_from_tip_measured);
+    if (front - task.front_x_m).abs() > entry.entry_window_m {
+        return Ok(Outcome::Contact(stop));
+    }
+    ep.note(&format!(
+        "contact at the row's entrance ({:+.1} mm from the spines): pushing on while the book \
+         advances",
+        1e3 * (front - task.front_x_m)
+    ))?;
+    let speed = task.primitives.insert_speed_m_s;
+    let mut here = stop.world_from_tip_cmd;
+    let mut traversed = stop.traversed.clone();
+    loop {
+        let to_goal = goal.translation.vector - here.translation.vector;
+        let left = to_goal.norm();
+        if left < 1e-6 {
+            return Ok(Outcome::Completed);
+        }
+        let step = left.min(entry.probe_m);
+        let to = Isometry3::from_parts(
+            (here.translation.vector + to_goal * (step / left)).into(),
+            goal.rotation,
+        );
+        let probe = MotionPrimitive::approach(&here, &to, &task.primitives)?.at_speed(speed)?;
+        let before = book_front_x(task, &ep.measured_tip());
+        let out = ep.run_capped(&probe.path_from(&here), entry.score_cap)?;
+        let advance = book_front_x(task, &ep.measured_tip()) - before;
+        match out {
+            Outcome::Completed if advance < entry.min_progress * step => {
+                ep.note(&format!(
+                    "the book advanced {:.1} mm of {:.1} mm: blocked",
+                    1e3 * advance,
+                    1e3 * step
+                ))?;
+                // Back to where the probe began (where the book is held up) so the arm stops
+                // pressing; the probe's stretch is not part of the path to retreat along.
+                let back =
+                    MotionPrimitive::approach(&to, &here, &task.primitives)?.at_speed(speed)?;
+                ep.run(&back.path_from(&to), false)?;
+                return Ok(Outcome::Contact(ContactStop {
+                    t_secs: ep.t_secs(),
+                    world_from_tip_cmd: here,
+                    world_from_tip_measured: ep.measured_tip(),
+                    traversed,
+                    ..stop
+                }));
+            }
+            Outcome::Completed => {
+                traversed.push(to);
+                here = to;
+            }
+            Outcome::Contact(mut s) => {
+                ep.note("the contact grew past the light-contact cap")?;
+                traversed.append(&mut s.traversed);
+                s.traversed = traversed;
+                s.f_hat_n = s.f_hat_n.or(stop.f_hat_n);
+                return Ok(Outcome::Contact(s));
+            }
+            fault @ Outcome::Fault(..) => return Ok(fault),
+        }
+    }
+}
+
 /// After a push that ran to its end: check the depth by the measured tool pose; release and lift
 /// away, or abort as jammed. Returns whether the book was released.
 fn finish_push<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
@@ -312,10 +501,7 @@ fn finish_push<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
     goal: &Isometry3,
 ) -> Result<bool> {
     ep.hold(goal, 0.3)?;
-    let front_x = (ep.measured_tip() * task.held.tip_from_object)
-        .translation
-        .x
-        + task.held.half_extents_m[0];
+    let front_x = book_front_x(task, &ep.measured_tip());
     let want = task.front_x_m + task.insert_depth_m;
     if front_x < want - task.depth_tolerance_m {
         ep.note(&format!(

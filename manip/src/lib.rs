@@ -29,7 +29,7 @@ pub mod report;
 pub use self::episode::{ArmSetup, ContactStop, DetectorStats, Episode, Outcome};
 pub use self::error::{Error, Result};
 pub use self::held::HeldObject;
-pub use self::insert::{InsertTask, run_insert};
+pub use self::insert::{CompliantEntry, GapPrior, InsertTask, run_insert};
 pub use self::observer::{LoopEvent, NoObserver, Observer, ObserverError, Tick};
 pub use self::place::{PlaceTask, run_place};
 pub use self::report::{EpisodeReport, LoopSettings};

@@ -4,6 +4,8 @@
 //! - [`candidates`]: placement spots around a goal and insertion poses around a nominal slot.
 //! - [`rank`]: candidates ordered by their estimated feasibility in the belief, their distance
 //!   to the goal and the failures seen near them, as the CoPRE paper's planner does.
+//! - [`offset`]: a belief over one lateral offset (where a gap really is), for a task whose
+//!   structure the occupancy grid's independent cells cannot hold.
 //! - [`primitives`]: transfer, approach, stop, retreat along the traversed path, place, insert and
 //!   depart as data, timed as tool paths and solved by the workspace's one IK (`copre_motion`).
 //! - [`retry`]: the retry policy as an explicit state machine with a bounded number of attempts.
@@ -15,12 +17,14 @@
 
 pub mod candidates;
 mod error;
+pub mod offset;
 pub mod primitives;
 pub mod rank;
 pub mod retry;
 
 pub use self::candidates::{Candidate, CandidateFeatures, CandidateKind};
 pub use self::error::{Error, Result};
+pub use self::offset::OffsetBelief;
 pub use self::primitives::{MotionPrimitive, PrimitiveKind, Profile};
 pub use self::rank::{FailedAttempt, RankConfig, RankedCandidate, ScoreTerms};
 pub use self::retry::{Event, FailureReason, RetryMachine, RetryPolicy, State, Success, TaskKind};

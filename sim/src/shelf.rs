@@ -136,6 +136,31 @@ impl ShelfScene {
         }
     }
 
+    /// The same books, gap width and belief with the gap moved to `offset_m` from where it is
+    /// believed.
+    pub fn with_gap_offset(&self, offset_m: f64) -> Self {
+        let side = |left: bool| -> Vec<f64> {
+            let mut side: Vec<&StandingBook> = self
+                .books
+                .iter()
+                .filter(|b| (b.y_m < self.gap_y_m) == left)
+                .collect();
+            side.sort_by(|a, b| {
+                (a.y_m - self.gap_y_m)
+                    .abs()
+                    .total_cmp(&(b.y_m - self.gap_y_m).abs())
+            });
+            side.iter().map(|b| b.thickness_m).collect()
+        };
+        Self::with_layout(
+            self.believed_gap_y_m,
+            offset_m,
+            self.gap_width_m,
+            &side(true),
+            &side(false),
+        )
+    }
+
     /// A randomised scene from `seed`: the gap U(−12, 12) mm from where it is believed,
     /// U(22, 26) mm wide; three books each side, each U(15, 30) mm thick.
     pub fn randomized(seed: u64) -> Self {
@@ -332,6 +357,22 @@ mod tests {
         let moved = p.translation.x - (shelf.front_x_m + 0.5 * shelf.book_depth_m);
         assert!(moved < 0.004, "moved {moved}");
         assert!(moved > 0.0005, "moved {moved}");
+    }
+
+    #[test]
+    fn moving_the_gap_keeps_its_width_the_books_and_the_belief() {
+        let a = ShelfScene::randomized(3);
+        let b = a.with_gap_offset(0.004);
+        assert!((b.gap_y_m - (a.believed_gap_y_m + 0.004)).abs() < 1e-12);
+        assert_eq!(b.gap_width_m, a.gap_width_m);
+        assert_eq!(b.believed_gap_y_m, a.believed_gap_y_m);
+        let widths = |s: &ShelfScene| {
+            let mut t: Vec<f64> = s.books.iter().map(|k| k.thickness_m).collect();
+            t.sort_by(f64::total_cmp);
+            t
+        };
+        assert_eq!(widths(&a), widths(&b));
+        assert_eq!(a.with_gap_offset(a.gap_y_m - a.believed_gap_y_m), a);
     }
 
     #[test]

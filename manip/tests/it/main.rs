@@ -177,6 +177,8 @@ fn insertion_without_a_detector_runs_to_depth_on_a_plain_arm() {
         correct_speed_m_s: 0.01,
         depth_tolerance_m: 0.005,
         depart_m: 0.04,
+        entry: None,
+        gap: None,
     };
     let (mut arm, setup, q0) = arm_at(&task.start_tip());
     let settings = LoopSettings::new(3);

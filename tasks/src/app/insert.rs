@@ -7,7 +7,7 @@
 //! depth (its front within 5 mm of the insertion depth past the spines), and every standing book
 //! stayed upright (tilt under 10°).
 
-use copre_manip::{EpisodeReport, HeldObject, InsertTask, run_insert};
+use copre_manip::{CompliantEntry, EpisodeReport, GapPrior, HeldObject, InsertTask, run_insert};
 use copre_planner::primitives::PrimitiveConfig;
 use copre_sim::shelf::ShelfScene;
 use copre_sim::workcell::Workcell;
@@ -52,7 +52,7 @@ pub fn believed_task(shelf: &ShelfScene, cell: &Workcell) -> InsertTask {
         lateral_offsets_m: vec![0.0, -0.006, 0.006, -0.012, 0.012],
         primitives: PrimitiveConfig {
             transfer_speed_m_s: 0.05,
-            insert_speed_m_s: 0.01,
+            insert_speed_m_s: 0.005,
             retreat_speed_m_s: 0.03,
             retreat_m: 0.05,
             depart_speed_m_s: 0.03,
@@ -63,6 +63,24 @@ pub fn believed_task(shelf: &ShelfScene, cell: &Workcell) -> InsertTask {
         correct_speed_m_s: 0.01,
         depth_tolerance_m: DEPTH_TOLERANCE_M,
         depart_m: 0.04,
+        // A contact confirmed within 5 mm of the spines is the row's entrance; probes of 2 mm
+        // (0.2 s at the insertion speed) each keep the push going only while the measured book
+        // makes half of its commanded advance, and only while the score stays under three
+        // times the threshold. Assumed values, not swept.
+        entry: Some(CompliantEntry {
+            entry_window_m: 0.005,
+            probe_m: 0.002,
+            min_progress: 0.5,
+            score_cap: 3.0,
+        }),
+        // The robot is told the gap is 24 mm wide and within 12 mm of where it believes it
+        // (the scene draws 22–26 mm and ±12 mm); one push in five that fits is assumed to be
+        // stopped anyway.
+        gap: Some(GapPrior {
+            width_m: 0.024,
+            half_range_m: 0.012,
+            blocked_when_fitting: 0.2,
+        }),
     }
 }
 

@@ -319,14 +319,7 @@ pub fn insert_book(args: InsertArgs) -> anyhow::Result<ExitCode> {
     let model = TaskArgs::one(&models)?;
     let mut shelf = ShelfScene::randomized(args.task.seed);
     if let Some(mm) = args.gap_offset_mm {
-        let base = ShelfScene::new();
-        shelf = ShelfScene::with_layout(
-            base.believed_gap_y_m,
-            1e-3 * mm,
-            shelf.gap_width_m,
-            &side_thicknesses(&shelf, true),
-            &side_thicknesses(&shelf, false),
-        );
+        shelf = shelf.with_gap_offset(1e-3 * mm);
     }
     let start = Instant::now();
     let spec = args.task.spec(args.task.seed, true);
@@ -337,19 +330,4 @@ pub fn insert_book(args: InsertArgs) -> anyhow::Result<ExitCode> {
         start,
         &spec.outputs,
     ))
-}
-
-/// The thicknesses of the books on one side of `shelf`'s gap, outward from it.
-fn side_thicknesses(shelf: &ShelfScene, left: bool) -> Vec<f64> {
-    let mut side: Vec<&copre_sim::shelf::StandingBook> = shelf
-        .books
-        .iter()
-        .filter(|b| (b.y_m < shelf.gap_y_m) == left)
-        .collect();
-    side.sort_by(|a, b| {
-        (a.y_m - shelf.gap_y_m)
-            .abs()
-            .total_cmp(&(b.y_m - shelf.gap_y_m).abs())
-    });
-    side.iter().map(|b| b.thickness_m).collect()
 }

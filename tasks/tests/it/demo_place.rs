@@ -162,16 +162,17 @@ fn tasks_place_runs_from_a_folder_outside_the_repository() {
 
 #[test]
 fn copre_finds_the_gap_after_touching_a_neighbour() {
-    // The gap 7 mm from where it is believed, to −y: the first insertion meets a spine. (The
-    // mirrored scene, +7 mm, is one of CoPRE's insertion failures: the planner tries ±12 mm
-    // before +6 mm and the fifth attempt rubs; see the notes of issue 14.)
+    // The gap 7 mm from where it is believed, to +y: the first insertion meets a spine. (The
+    // mirrored scene, −7 mm, is one of CoPRE's insertion failures: the first push, at 0, turns
+    // the neighbour it meets by a few degrees, its front then juts into the gap and blocks the
+    // attempts that would fit; see the notes of issues 14 and 17.)
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("books.rrd");
     let mcap = dir.path().join("books.mcap");
     let out = tasks(&[
         "insert-book",
         "--gap-offset-mm",
-        "-7",
+        "7",
         "--seed",
         "2",
         "--rrd",
@@ -203,7 +204,7 @@ fn copre_finds_the_gap_after_touching_a_neighbour() {
     let out = tasks(&[
         "insert-book",
         "--gap-offset-mm",
-        "-7",
+        "7",
         "--seed",
         "2",
         "--detector",

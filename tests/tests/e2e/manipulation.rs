@@ -1,8 +1,8 @@
 //! The manipulation application's loop on both simulated arms: the in-process simulator
 //! (`--arm sim`) and the real ARX driver over the virtual CAN bus (`--arm arx-virtual`), each
 //! with the shipped CoPRE model. On each arm the detector stops the arm at the cup and at a
-//! neighbouring book's spine, the retry succeeds, and the same seed gives the same summary;
-//! without a detector the cup is pushed past its bound.
+//! neighbouring book's spine, the retry succeeds, and the same seed gives the same summary; a
+//! near-fit graze is felt through; without a detector the cup is pushed past its bound.
 
 use copre_sim::cup::CupScene;
 use copre_sim::shelf::ShelfScene;
@@ -102,5 +102,33 @@ fn on_both_arms_the_detector_feels_a_spine_and_the_retry_inserts_the_book() {
             "{}: the same seed, another summary",
             arm.name()
         );
+    }
+}
+
+#[test]
+fn on_both_arms_a_near_fit_graze_is_felt_through_and_the_first_push_inserts_the_book() {
+    // The gap 3 mm from where it is believed (`tasks insert-book --seed 3 --gap-offset-mm 3`):
+    // the held book's corner rubs a neighbour's spine at the row's entrance. The detector
+    // confirms the contact; the book keeps advancing under the probes, so the first push goes
+    // on to depth.
+    let scene = InsertScene {
+        shelf: ShelfScene::randomized(3).with_gap_offset(0.003),
+        with_books: true,
+    };
+    for arm in [ArmChoice::Sim, ArmChoice::ArxVirtual] {
+        let s = insert::run(&spec(arm, 3), &scene, &copre()).unwrap();
+        assert!(s.success, "{}", s.text());
+        assert_eq!(
+            (s.report.attempts, s.report.contacts),
+            (1, 0),
+            "{}",
+            s.text()
+        );
+        assert!(
+            s.report.detector.first_detection_secs.is_some(),
+            "the detector never confirmed the graze: {}",
+            s.text()
+        );
+        assert!(s.peak_contact_force_n.unwrap() < 3.0, "{}", s.text());
     }
 }
