@@ -62,7 +62,7 @@ pub struct Recording {
 /// naming the file and the problem if it is not intact MCAP, the `copre` metadata is
 /// incomplete, a message does not decode, a message has arrays of mismatched lengths or
 /// another joint count or joint names, a command has no gains at its time, or the file holds
-/// no joint states and no `copre` metadata.
+/// no joint states and no `copre` metadata, or a state or command is stamped before time 0.
 pub fn read_recording(path: &Path) -> Result<Recording> {
     let scan = scan(path, |c: &ChannelInfo| {
         !c.topic.starts_with(GROUND_TRUTH_PREFIX)
@@ -96,6 +96,9 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
                 }
             });
             let t_ns = stamp_or_log_time_ns(msg.header.stamp, log_ns);
+            if t_ns < 0 {
+                return Err(err(negative_time(&states_topic, i, t_ns)));
+            }
             let [q, qd, tau] = joint_arrays(&msg, names)
                 .map_err(|m| err(format!("`{states_topic}` message {i} at {t_ns} ns: {m}")))?;
             states.push((
@@ -185,6 +188,16 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
         states_before_first_command,
         joint_states_topic: states_topic,
     })
+}
+
+/// Why a message stamped before time zero is refused: copre's times start at 0 (a recording
+/// can hold nothing earlier), and such a sample would otherwise be dropped without a word.
+fn negative_time(topic: &str, i: usize, t_ns: i64) -> String {
+    format!(
+        "`{topic}` message {i} is stamped {} s (header.stamp {t_ns} ns); expected a time at or \
+         after 0",
+        t_secs_from_ns(t_ns)
+    )
 }
 
 /// The topic to read states from: `/joint_states`, or else the only JointState channel that
@@ -307,6 +320,9 @@ fn read_commands(
         .enumerate()
     {
         let t_ns = stamp_or_log_time_ns(msg.header.stamp, log_ns);
+        if t_ns < 0 {
+            return Err(err(negative_time(JOINT_COMMANDS_TOPIC, i, t_ns)));
+        }
         let at = |m: String| {
             err(format!(
                 "`{JOINT_COMMANDS_TOPIC}` message {i} at {t_ns} ns: {m}"

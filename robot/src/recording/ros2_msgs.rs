@@ -98,11 +98,18 @@ impl Time {
         w.u32(self.nanosec);
     }
 
+    /// Reads a stamp, refusing nanoseconds of a second or more: ROS 2 keeps them below 1e9,
+    /// and a larger value would silently move the sample by whole seconds.
     fn read(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
-        Ok(Self {
-            sec: r.i32("header.stamp.sec")?,
-            nanosec: r.u32("header.stamp.nanosec")?,
-        })
+        let sec = r.i32("header.stamp.sec")?;
+        let nanosec = r.u32("header.stamp.nanosec")?;
+        if nanosec >= 1_000_000_000 {
+            return Err(CdrError(format!(
+                "header.stamp.nanosec is {nanosec}; expected 0 to 999999999 (whole seconds go \
+                 in header.stamp.sec)"
+            )));
+        }
+        Ok(Self { sec, nanosec })
     }
 }
 
@@ -385,6 +392,22 @@ mod tests {
         );
         assert_eq!(Time::from_ns(-1).unwrap().to_ns(), -1);
         assert_eq!(Time::from_ns(i64::MAX), None);
+    }
+
+    #[test]
+    fn a_stamp_with_a_second_or_more_of_nanoseconds_is_refused() {
+        let mut m = JointStateMsg {
+            header: header(0, ""),
+            ..Default::default()
+        };
+        m.header.stamp = Time {
+            sec: 2,
+            nanosec: 1_000_000_000,
+        };
+        let e = JointStateMsg::decode(&m.encode()).unwrap_err();
+        assert!(e.0.contains("nanosec is 1000000000"), "{e}");
+        m.header.stamp.nanosec = 999_999_999;
+        assert_eq!(JointStateMsg::decode(&m.encode()).unwrap(), m);
     }
 
     #[test]

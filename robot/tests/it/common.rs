@@ -45,3 +45,12 @@ impl Rng {
         (0..n).map(|_| self.uniform(lo, hi)).collect()
     }
 }
+
+/// How many times its bounded case count a fuzz test runs: `COPRE_FUZZ_SCALE` (default 1), so
+/// that a developer can run the CI harness for hours (`COPRE_FUZZ_SCALE=1000`).
+pub fn fuzz_scale() -> usize {
+    std::env::var("COPRE_FUZZ_SCALE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1)
+}

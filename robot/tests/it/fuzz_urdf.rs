@@ -9,7 +9,7 @@ use copre_robot::{Chain, MAX_DOF};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::common::model_path;
+use crate::common::{fuzz_scale, model_path};
 
 const CASES_PER_MODEL: usize = 800;
 
@@ -89,7 +89,7 @@ fn mutated_shipped_urdfs_never_panic() {
     let (mut ok, mut refused) = (0, 0);
     for file in ["arx_l5.urdf", "arx_l5_official.urdf", "g1_right_arm.urdf"] {
         let original = std::fs::read(model_path(file)).unwrap();
-        for case in 0..CASES_PER_MODEL {
+        for case in 0..CASES_PER_MODEL * fuzz_scale() {
             let mut text = original.clone();
             for _ in 0..rng.random_range(1..4) {
                 mutate(&mut text, &mut rng);

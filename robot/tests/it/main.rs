@@ -6,7 +6,9 @@
 mod common;
 mod dynamics_identities;
 mod energy;
+mod fuzz_mcap;
 mod fuzz_urdf;
+mod hostile_mcap;
 mod hostile_urdf;
 mod jacobian;
 mod model_tables;

@@ -395,7 +395,7 @@ fn summary_lists_channels_counts_times_and_metadata() {
 
 // ---- damaged files ----
 
-fn recording_error_message(r: copre_robot::Result<impl std::fmt::Debug>) -> String {
+pub(crate) fn recording_error_message(r: copre_robot::Result<impl std::fmt::Debug>) -> String {
     match r {
         Err(e @ Error::Recording { .. }) => e.to_string(),
         other => panic!("expected Error::Recording, got {other:?}"),
@@ -499,7 +499,7 @@ const JOINT_STATE_SCHEMA: &str = "std_msgs/Header header\nstring[] name\nfloat64
     MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n";
 
 /// `(topic, log_time_ns, CDR bytes)` of one message written with the mcap crate directly.
-type RawMessage<'a> = (&'a str, u64, Vec<u8>);
+pub(crate) type RawMessage<'a> = (&'a str, u64, Vec<u8>);
 
 /// A damaged file: its messages, its copre metadata, and what the error must say.
 type Case<'a> = (
@@ -509,7 +509,26 @@ type Case<'a> = (
 );
 
 /// A minimal little-endian CDR JointState encoder, written apart from the library's.
-fn cdr_joint_state(t_ns: u64, names: &[&str], p: &[f64], v: &[f64], e: &[f64]) -> Vec<u8> {
+pub(crate) fn cdr_joint_state(
+    t_ns: u64,
+    names: &[&str],
+    p: &[f64],
+    v: &[f64],
+    e: &[f64],
+) -> Vec<u8> {
+    let (sec, nanosec) = ((t_ns / 1_000_000_000) as i32, (t_ns % 1_000_000_000) as u32);
+    cdr_joint_state_stamped(sec, nanosec, names, p, v, e)
+}
+
+/// [`cdr_joint_state`] with the stamp's two fields as given (also out of range).
+pub(crate) fn cdr_joint_state_stamped(
+    sec: i32,
+    nanosec: u32,
+    names: &[&str],
+    p: &[f64],
+    v: &[f64],
+    e: &[f64],
+) -> Vec<u8> {
     let mut b = vec![0u8, 1, 0, 0];
     let align = |b: &mut Vec<u8>, n: usize| {
         while !(b.len() - 4).is_multiple_of(n) {
@@ -520,8 +539,8 @@ fn cdr_joint_state(t_ns: u64, names: &[&str], p: &[f64], v: &[f64], e: &[f64]) -
         align(b, 4);
         b.extend_from_slice(&x.to_le_bytes())
     };
-    u32_(&mut b, (t_ns / 1_000_000_000) as u32);
-    u32_(&mut b, (t_ns % 1_000_000_000) as u32);
+    u32_(&mut b, sec as u32);
+    u32_(&mut b, nanosec);
     u32_(&mut b, 1);
     b.push(0); // frame_id ""
     u32_(&mut b, names.len() as u32);
@@ -542,7 +561,11 @@ fn cdr_joint_state(t_ns: u64, names: &[&str], p: &[f64], v: &[f64], e: &[f64]) -
 
 /// Writes `/joint_states`-like messages `(topic, log_time_ns, cdr)` with the mcap crate, as
 /// another tool would, optionally with copre metadata.
-fn write_raw(path: &Path, messages: &[RawMessage], copre_meta: Option<BTreeMap<String, String>>) {
+pub(crate) fn write_raw(
+    path: &Path,
+    messages: &[RawMessage],
+    copre_meta: Option<BTreeMap<String, String>>,
+) {
     let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
     let mut w = mcap::WriteOptions::new()
         .profile("ros2")
@@ -580,7 +603,7 @@ fn write_raw(path: &Path, messages: &[RawMessage], copre_meta: Option<BTreeMap<S
     w.finish().unwrap();
 }
 
-fn copre_metadata() -> BTreeMap<String, String> {
+pub(crate) fn copre_metadata() -> BTreeMap<String, String> {
     BTreeMap::from([
         ("format_version".into(), "1".into()),
         ("robot".into(), "two_link".into()),

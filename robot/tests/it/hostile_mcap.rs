@@ -1,0 +1,72 @@
+//! Hostile but intact MCAP recordings (issue 15): stamps no ROS 2 tool writes are refused
+//! naming the file, the topic and the message, never read as another time or dropped.
+
+use copre_robot::recording::read_recording;
+
+use crate::recording::{
+    cdr_joint_state, cdr_joint_state_stamped, copre_metadata, recording_error_message, write_raw,
+};
+
+/// Three states of the two joints of [`copre_metadata`] at 0, 10 and 20 ms, the second
+/// stamped `(sec, nanosec)` instead.
+fn with_second_stamped(path: &std::path::Path, sec: i32, nanosec: u32) {
+    let (p, v, e) = ([0.1, 0.2], [0.0, 0.0], [1.0, 2.0]);
+    let names = ["a", "b"];
+    write_raw(
+        path,
+        &[
+            ("/joint_states", 0, cdr_joint_state(0, &names, &p, &v, &e)),
+            (
+                "/joint_states",
+                10_000_000,
+                cdr_joint_state_stamped(sec, nanosec, &names, &p, &v, &e),
+            ),
+            (
+                "/joint_states",
+                20_000_000,
+                cdr_joint_state(20_000_000, &names, &p, &v, &e),
+            ),
+        ],
+        Some(copre_metadata()),
+    );
+}
+
+/// Regression: a stamp with `nanosec` ≥ 1e9 (ROS 2 keeps it below one second) was read as
+/// `sec + nanosec / 1e9`, moving the sample by whole seconds without a word. It is now refused,
+/// naming the message and the range.
+#[test]
+fn a_stamp_with_a_second_or_more_of_nanoseconds_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("ns.mcap");
+    with_second_stamped(&path, 0, 1_500_000_000);
+    let e = recording_error_message(read_recording(&path));
+    for want in [
+        "ns.mcap",
+        "`/joint_states` message 1",
+        "nanosec is 1500000000",
+        "expected 0 to 999999999",
+    ] {
+        assert!(e.contains(want), "{want:?} missing in: {e}");
+    }
+    with_second_stamped(&path, 0, 999_999_999);
+    assert_eq!(read_recording(&path).unwrap().samples.len(), 3);
+}
+
+/// Regression: a state stamped before time zero was read, and `copre detect` then dropped it
+/// from its output silently (a recording cannot hold negative times). Such a state, or
+/// command, is now refused naming the message and its time.
+#[test]
+fn a_negative_stamp_is_refused_naming_the_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("neg.mcap");
+    with_second_stamped(&path, -1, 500_000_000);
+    let e = recording_error_message(read_recording(&path));
+    for want in [
+        "neg.mcap",
+        "`/joint_states` message 1",
+        "stamped -0.5 s",
+        "expected a time at or after 0",
+    ] {
+        assert!(e.contains(want), "{want:?} missing in: {e}");
+    }
+}
