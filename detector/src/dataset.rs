@@ -7,7 +7,8 @@
 //! under an FA_t budget is per kind). Without a manifest, files are split by file
 //! ([`split_by_file`]).
 
-use std::path::{Path, PathBuf};
+use std::collections::HashMap;
+use std::path::{Component, Path, PathBuf};
 
 use copre_robot::Sample;
 use copre_robot::recording::{CommandSource, RecordingMeta, read_recording};
@@ -39,8 +40,24 @@ pub enum Role {
     Contact,
 }
 
+impl Role {
+    /// The name a manifest gives the role (`train`, `heldout_task`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::Train => "train",
+            Role::Validation => "validation",
+            Role::Calibration => "calibration",
+            Role::HeldoutTask => "heldout_task",
+            Role::HeldoutBroad => "heldout_broad",
+            Role::Crossfit => "crossfit",
+            Role::Contact => "contact",
+        }
+    }
+}
+
 /// One entry of a manifest.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ManifestEntry {
     /// The recording, relative to the manifest's folder (`file` in the manifests that
     /// `copre sim record` writes).
@@ -55,31 +72,131 @@ pub struct ManifestEntry {
 
 /// A data manifest.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Manifest {
     /// The recordings.
     pub files: Vec<ManifestEntry>,
 }
 
+/// The `format` of the manifests `copre sim record` writes (`copre_sim::protocol`): they carry
+/// many more fields per run, of which a data manifest reads `file`, `role` and `kind`.
+pub const SIM_PROTOCOL_FORMAT: &str = "copre-sim-protocol";
+
+/// The part of a manifest that says which format it is.
+#[derive(Deserialize)]
+struct FormatProbe {
+    #[serde(default)]
+    format: Option<String>,
+}
+
+/// A simulator protocol manifest, read leniently: its other fields are the simulator's.
+#[derive(Deserialize)]
+struct SimProtocolManifest {
+    files: Vec<SimProtocolEntry>,
+}
+
+#[derive(Deserialize)]
+struct SimProtocolEntry {
+    file: PathBuf,
+    role: Role,
+    kind: Option<String>,
+}
+
 impl Manifest {
     /// Reads `manifest.json`; entry paths are made relative to its folder.
     ///
+    /// A user's manifest has exactly the keys of [`Manifest`] and [`ManifestEntry`]; one that
+    /// `copre sim record` wrote (`"format": "copre-sim-protocol"`) may carry the simulator's
+    /// other fields.
+    ///
     /// # Errors
     /// [`Error::Io`] if it cannot be read, [`Error::Data`] naming the line and column if it
-    /// does not parse.
+    /// does not parse or has a key it does not know, and naming the entry (`files[i]`) and
+    /// its path for an entry that is not a plain relative path inside the manifest's folder
+    /// (absolute, or with `..`, or empty), or that names a recording an earlier entry names
+    /// (a recording has one role).
     pub fn read(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        let mut m: Manifest = serde_json::from_str(&text).map_err(|e| Error::Data {
+        let bad = |e: serde_json::Error| Error::Data {
             path: path.to_path_buf(),
             message: format!("not a data manifest: {e}"),
-        })?;
+        };
+        let is_sim = serde_json::from_str::<FormatProbe>(&text)
+            .is_ok_and(|p| p.format.as_deref() == Some(SIM_PROTOCOL_FORMAT));
+        let mut m = if is_sim {
+            let sim: SimProtocolManifest = serde_json::from_str(&text).map_err(bad)?;
+            Manifest {
+                files: sim
+                    .files
+                    .into_iter()
+                    .map(|f| ManifestEntry {
+                        path: f.file,
+                        role: f.role,
+                        kind: f.kind,
+                    })
+                    .collect(),
+            }
+        } else {
+            serde_json::from_str::<Manifest>(&text).map_err(bad)?
+        };
+        m.check_entries(path)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         for f in &mut m.files {
             f.path = dir.join(&f.path);
         }
         Ok(m)
+    }
+
+    /// Checks that every entry is a relative path inside the manifest's folder and that no
+    /// recording is named twice (before the paths are joined to the folder).
+    fn check_entries(&self, manifest: &Path) -> Result<()> {
+        let err = |message: String| Error::Data {
+            path: manifest.to_path_buf(),
+            message,
+        };
+        let dir = manifest.parent().unwrap_or(Path::new("."));
+        let mut seen: HashMap<PathBuf, (usize, Role)> = HashMap::new();
+        for (i, f) in self.files.iter().enumerate() {
+            let shown = f.path.display();
+            let mut plain = PathBuf::new();
+            for c in f.path.components() {
+                match c {
+                    Component::Normal(part) => plain.push(part),
+                    Component::CurDir => {}
+                    Component::ParentDir | Component::RootDir | Component::Prefix(_) => {
+                        return Err(err(format!(
+                            "files[{i}] (`{shown}`): the path leaves the manifest's folder; \
+                             expected a path relative to {}, inside it, without `..`",
+                            dir.display()
+                        )));
+                    }
+                }
+            }
+            if plain.as_os_str().is_empty() {
+                return Err(err(format!(
+                    "files[{i}] (`{shown}`): expected the path of a recording in {}",
+                    dir.display()
+                )));
+            }
+            // The same file under another spelling (a link) counts as the same recording.
+            let key = std::fs::canonicalize(dir.join(&plain)).unwrap_or(plain);
+            if let Some(&(j, role)) = seen.get(&key) {
+                let roles = if role == f.role {
+                    format!("both as {}", role.name())
+                } else {
+                    format!("as {} and as {}", role.name(), f.role.name())
+                };
+                return Err(err(format!(
+                    "files[{i}] (`{shown}`) names the recording files[{j}] names, {roles}; \
+                     expected each recording once, with one role"
+                )));
+            }
+            seen.insert(key, (i, f.role));
+        }
+        Ok(())
     }
 }
 
@@ -164,6 +281,17 @@ pub fn resolve_inputs(inputs: &[PathBuf]) -> Result<Vec<ResolvedFile>> {
                 push_manifest(&manifest, &mut out)?;
                 continue;
             }
+            if manifest.exists() {
+                // Reading every .mcap instead would train on contact trials the manifest
+                // was meant to keep apart.
+                return Err(Error::Data {
+                    path: manifest,
+                    message: format!(
+                        "is not a file; expected the folder's {MANIFEST_FILE} to be a data \
+                         manifest (or no {MANIFEST_FILE} at all, to use every .mcap)"
+                    ),
+                });
+            }
             let mut files: Vec<PathBuf> = std::fs::read_dir(input)
                 .map_err(|source| Error::Io {
                     path: input.clone(),
@@ -190,6 +318,24 @@ pub fn resolve_inputs(inputs: &[PathBuf]) -> Result<Vec<ResolvedFile>> {
                 message: "no such file or folder".to_owned(),
             });
         }
+    }
+    // One recording given twice (by two manifests, or a manifest and by itself) would be
+    // trained on twice, or trained and validated on.
+    let mut seen: HashMap<PathBuf, usize> = HashMap::new();
+    for (i, (path, _, _)) in out.iter().enumerate() {
+        let key = std::fs::canonicalize(path).unwrap_or_else(|_| path.clone());
+        if let Some(&j) = seen.get(&key) {
+            let role = |k: usize| out[k].1.map_or("no role", Role::name);
+            return Err(Error::Data {
+                path: path.clone(),
+                message: format!(
+                    "given twice by the inputs (as {} and as {}); expected each recording once",
+                    role(j),
+                    role(i)
+                ),
+            });
+        }
+        seen.insert(key, i);
     }
     Ok(out)
 }
@@ -230,6 +376,74 @@ mod tests {
         std::fs::write(dir.path().join(MANIFEST_FILE), r#"{"files":[{"path":1}]}"#).unwrap();
         let e = resolve_inputs(&[dir.path().to_path_buf()]).unwrap_err();
         assert!(e.to_string().contains("manifest.json"), "{e}");
+    }
+
+    #[test]
+    fn simulator_manifests_keep_their_extra_fields_and_user_manifests_have_none() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(MANIFEST_FILE);
+        let sim = r#"{"format":"copre-sim-protocol","version":1,"robot":"arx",
+            "files":[{"file":"a.mcap","role":"train","kind":"broad","speed_m_s":null,
+                      "duration_secs":1.5}]}"#;
+        std::fs::write(&path, sim).unwrap();
+        let m = Manifest::read(&path).unwrap();
+        assert_eq!(m.files[0].path, dir.path().join("a.mcap"));
+        assert_eq!(m.files[0].kind.as_deref(), Some("broad"));
+        let user = r#"{"files":[{"path":"a.mcap","role":"train","duration_secs":1.5}]}"#;
+        std::fs::write(&path, user).unwrap();
+        let e = Manifest::read(&path).unwrap_err().to_string();
+        assert!(e.contains("unknown field `duration_secs`"), "{e}");
+    }
+
+    #[test]
+    fn entries_stay_inside_the_folder_and_name_each_recording_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(MANIFEST_FILE);
+        for (files, want) in [
+            (
+                r#"[{"path":"../a.mcap","role":"train"}]"#,
+                "files[0] (`../a.mcap`): the path leaves",
+            ),
+            (
+                r#"[{"path":"","role":"train"}]"#,
+                "files[0] (``): expected the path of a recording",
+            ),
+            (
+                r#"[{"path":"a.mcap","role":"train"},{"path":"./a.mcap","role":"contact"}]"#,
+                "files[1] (`./a.mcap`) names the recording files[0] names, as train and as contact",
+            ),
+        ] {
+            std::fs::write(&path, format!(r#"{{"files":{files}}}"#)).unwrap();
+            let e = Manifest::read(&path).unwrap_err().to_string();
+            assert!(e.contains(want) && e.contains(MANIFEST_FILE), "{e}");
+        }
+        std::fs::write(
+            &path,
+            r#"{"files":[{"path":"sub/./a.mcap","role":"train"}]}"#,
+        )
+        .unwrap();
+        let m = Manifest::read(&path).unwrap();
+        assert_eq!(m.files[0].path, dir.path().join("sub/./a.mcap"));
+    }
+
+    #[test]
+    fn one_recording_given_twice_by_the_inputs_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("a.mcap");
+        std::fs::write(&run, b"").unwrap();
+        std::fs::write(
+            dir.path().join("m.json"),
+            r#"{"files":[{"path":"a.mcap","role":"validation"}]}"#,
+        )
+        .unwrap();
+        let e = resolve_inputs(&[run.clone(), dir.path().join("m.json")])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("a.mcap")
+                && e.contains("given twice by the inputs (as no role and as validation)"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -91,7 +91,7 @@ fn mutated_shipped_model_folders_never_panic() {
     for name in ["arx-copre", "arx-dynamics", "arx-next", "g1-copre"] {
         let config = std::fs::read(shipped(name).join(CONFIG_FILE)).unwrap();
         let weights = std::fs::read(shipped(name).join(WEIGHTS_FILE)).unwrap();
-        for case in 0..CASES_PER_MODEL {
+        for case in 0..CASES_PER_MODEL * crate::fuzz_manifest::fuzz_scale() {
             let (mut c, mut w) = (config.clone(), weights.clone());
             for _ in 0..rng.random_range(1..3) {
                 if rng.random_bool(0.7) {

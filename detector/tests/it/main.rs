@@ -6,6 +6,7 @@
 mod determinism;
 mod exclusion;
 mod files;
+mod fuzz_manifest;
 mod fuzz_model;
 mod hostile_model;
 mod inference;
