@@ -448,7 +448,8 @@ impl ModelArtifact {
     }
 
     /// Saves the folder atomically: written under a temporary name (`config.json` last, with
-    /// the weights' SHA-256), then renamed to `dir`, replacing an earlier folder there. Refuses,
+    /// the weights' SHA-256), then renamed to `dir`, replacing an earlier folder there. The
+    /// staging folders of earlier saves to `dir` whose process died are removed first. Refuses,
     /// before writing anything, a config that [`ModelArtifact::load`] would refuse (a
     /// non-finite loss, σ or γ, an absurd size), so what is saved always loads back.
     ///
@@ -472,11 +473,14 @@ impl ModelArtifact {
             move |source| Error::Io { path, source }
         };
         std::fs::create_dir_all(parent).map_err(io(parent))?;
+        remove_stale_staging(parent, &name);
         let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
         if tmp.exists() {
             std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
         }
         std::fs::create_dir(&tmp).map_err(io(&tmp))?;
+        // Removed by an application's Ctrl-C handler until it is renamed into place.
+        let _staged = copre_robot::staging::Staged::new(&tmp);
         write_file_atomically(&tmp.join(WEIGHTS_FILE), &weights)?;
         write_config(&tmp.join(CONFIG_FILE), &config)?;
         let old = parent.join(format!(".{name}.old-{}", std::process::id()));
@@ -578,6 +582,45 @@ impl ModelArtifact {
         })?;
         predictor.check_weights(&weights_file)?;
         Ok(Self { config, predictor })
+    }
+}
+
+/// A staging folder untouched for this long belongs to a writer that died, where whether its
+/// process is alive cannot be told (see [`copre_robot::staging::process_is_gone`]), s.
+const STALE_STAGING_SECS: u64 = 600;
+
+/// Removes `.NAME.tmp-PID` and `.NAME.old-PID` folders in `parent` that a save of the model
+/// folder `NAME` left when its process died (killed, or the machine stopped): those of a
+/// process that is gone, or, where that cannot be told, untouched for
+/// [`STALE_STAGING_SECS`]. The folder being saved replaces whatever they held. Best effort.
+fn remove_stale_staging(parent: &Path, name: &str) {
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    let now = std::time::SystemTime::now();
+    for entry in entries.flatten() {
+        let file_name = entry.file_name();
+        let file_name = file_name.to_string_lossy();
+        let Some(rest) = file_name.strip_prefix(&format!(".{name}.")) else {
+            continue;
+        };
+        let pid = rest
+            .strip_prefix("tmp-")
+            .or_else(|| rest.strip_prefix("old-"))
+            .and_then(|p| p.parse::<u32>().ok());
+        let Some(pid) = pid else { continue };
+        if pid == std::process::id() || !entry.file_type().is_ok_and(|t| t.is_dir()) {
+            continue;
+        }
+        let old = entry
+            .metadata()
+            .and_then(|m| m.modified())
+            .ok()
+            .and_then(|t| now.duration_since(t).ok())
+            .is_some_and(|age| age.as_secs() >= STALE_STAGING_SECS);
+        if copre_robot::staging::process_is_gone(pid) || old {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
     }
 }
 

@@ -21,6 +21,7 @@ pub mod motor_codec;
 mod physical;
 pub mod recording;
 pub mod replay;
+pub mod staging;
 mod urdf_text;
 
 pub use self::arm::{Arm, JointCommand, JointLimit, JointLimits, JointState, Sample};

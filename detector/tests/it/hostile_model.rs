@@ -248,3 +248,27 @@ fn a_model_with_a_non_finite_loss_is_never_written() {
         "{e}"
     );
 }
+
+/// Regression: a save killed between creating its staging folder `.NAME.tmp-PID` and renaming
+/// it left the folder (a whole model's weights) for good. The next save of `NAME` removes
+/// those of processes that are gone, and leaves other models' folders alone.
+#[test]
+fn the_next_save_removes_staging_folders_of_dead_writers() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = ModelArtifact::load(&shipped("arx-next")).unwrap();
+    // Above the kernel's largest pid (2^22): no such process.
+    let dead = ["tmp-5000001", "old-5000002"].map(|s| tmp.path().join(format!(".model.{s}")));
+    let other = tmp.path().join(".other.tmp-5000003");
+    for d in dead.iter().chain([&other]) {
+        std::fs::create_dir_all(d).unwrap();
+        std::fs::write(d.join(WEIGHTS_FILE), b"half").unwrap();
+    }
+    a.save(&tmp.path().join("model")).unwrap();
+    assert!(ModelArtifact::load(&tmp.path().join("model")).is_ok());
+    if cfg!(target_os = "linux") {
+        for d in &dead {
+            assert!(!d.exists(), "{} stayed", d.display());
+        }
+    }
+    assert!(other.exists(), "another model's staging folder is not ours");
+}

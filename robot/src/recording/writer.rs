@@ -28,7 +28,8 @@ pub(crate) const CONTACT_LABEL_DIM: &str = "in_contact";
 ///
 /// Everything goes to a temporary file beside the destination; [`RecordingWriter::finish`]
 /// renames it into place, so the destination never holds a partial file, and dropping the
-/// writer without `finish` (an error, a panic) leaves nothing behind. The same sequence of
+/// writer without `finish` (an error, a panic) leaves nothing behind; an application's
+/// Ctrl-C handler removes it with [`crate::staging::remove_staged`]. The same sequence of
 /// calls gives a byte-identical file: no wall-clock time is stored, the MCAP library string
 /// and all options are fixed, and zstd compresses on the calling thread.
 pub struct RecordingWriter {
@@ -40,6 +41,8 @@ pub struct RecordingWriter {
     /// topic → (schema name, channel id, next sequence number).
     channels: BTreeMap<String, (String, u16, u32)>,
     contact_wrench_frame: Option<String>,
+    /// The temporary file, registered for [`crate::staging::remove_staged`] (Ctrl-C).
+    staged: crate::staging::Staged,
 }
 
 impl std::fmt::Debug for RecordingWriter {
@@ -246,6 +249,7 @@ impl RecordingWriter {
         let tmp = builder
             .tempfile_in(&dir)
             .map_err(|source| Error::Io { path: dir, source })?;
+        let staged = crate::staging::Staged::new(tmp.path());
         let options = mcap::WriteOptions::new()
             .profile(profile)
             .library(LIBRARY)
@@ -262,6 +266,7 @@ impl RecordingWriter {
             schemas: BTreeMap::new(),
             channels: BTreeMap::new(),
             contact_wrench_frame: None,
+            staged,
         })
     }
 
@@ -613,7 +618,13 @@ impl RecordingWriter {
     /// # Errors
     /// [`Error::Recording`] or [`Error::Io`] naming the destination; nothing is left at it.
     pub fn finish(self) -> Result<()> {
-        let Self { mut mcap, path, .. } = self;
+        // `staged` is dropped (unregistered) on return, after the rename or its failure.
+        let Self {
+            mut mcap,
+            path,
+            staged: _staged,
+            ..
+        } = self;
         mcap.finish()
             .map_err(|e| recording_error(&path, format!("finishing MCAP: {e}")))?;
         let tmp = mcap.into_inner().into_inner().map_err(|e| Error::Io {
