@@ -100,6 +100,11 @@ pub struct ArtifactConfig {
     /// existed (the shipped models among them), which still load.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub weights_sha256: Option<String>,
+    /// Whether `urdf_text` was accepted although it fails the physical checks
+    /// ([`copre_robot::ChainOptions::allow_nonphysical`]: `copre train --allow-nonphysical`),
+    /// so that the model's chain loads with the same options. Written only when true.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub allow_nonphysical_urdf: bool,
     /// The chain's base link (its frame is the world frame of f̂ for a fixed base).
     pub base_link: String,
     /// The chain's tip link.
@@ -153,6 +158,9 @@ struct RawConfig {
     /// SHA-256 of the weights file; absent in folders written before it existed.
     #[serde(default)]
     weights_sha256: Option<String>,
+    /// The URDF was accepted although it fails the physical checks; absent = false.
+    #[serde(default)]
+    allow_nonphysical_urdf: bool,
     /// The chain's base link (its frame is the world frame of f̂ for a fixed base).
     base_link: String,
     /// The chain's tip link.
@@ -189,6 +197,7 @@ impl TryFrom<RawConfig> for ArtifactConfig {
             urdf_text: r.urdf_text,
             urdf_sha256: r.urdf_sha256,
             weights_sha256: r.weights_sha256,
+            allow_nonphysical_urdf: r.allow_nonphysical_urdf,
             base_link: r.base_link,
             tip_link: r.tip_link,
             sample_period_secs: r.sample_period_secs,
@@ -292,6 +301,7 @@ impl ModelArtifact {
             // What `save` writes; it recomputes it from the predictor then, so this is only
             // what a config compares equal to after a save and load.
             weights_sha256: predictor.weights_bytes().ok().map(|b| sha256_hex_bytes(&b)),
+            allow_nonphysical_urdf: false,
             base_link: chain.base_link().to_owned(),
             tip_link: chain.tip_link().to_owned(),
             sample_period_secs,
@@ -413,6 +423,13 @@ impl ModelArtifact {
     /// not the configured ones.
     pub fn chain(&self) -> Result<Chain> {
         config_chain(&self.config)
+    }
+
+    /// The fewest samples in which the model can confirm a contact: its window of L + H
+    /// samples for the first score, then K − 1 more for the K-th consecutive one. A shorter
+    /// recording can only ever give "no contact", whatever it holds.
+    pub fn min_samples_to_confirm(&self) -> usize {
+        self.config.window.span() + self.config.confirm.k.max(1) - 1
     }
 
     /// Checks that a recording (its joint names) fits the model.
@@ -626,11 +643,12 @@ fn remove_stale_staging(parent: &Path, name: &str) {
 
 /// The chain of a config's URDF, checked against its joint names.
 fn config_chain(c: &ArtifactConfig) -> Result<Chain> {
-    let chain = Chain::from_urdf_str(
+    let chain = Chain::from_urdf_str_with(
         &c.urdf_text,
         "config.json urdf_text",
         Some(&c.base_link),
         Some(&c.tip_link),
+        copre_robot::ChainOptions::default().with_allow_nonphysical(c.allow_nonphysical_urdf),
     )?;
     if chain.joint_names() != c.joint_names {
         return Err(artifact_error(

@@ -167,11 +167,15 @@ pub struct BenchmarkArgs {
     #[arg(long, default_value = "zero-alarm", requires = "logs")]
     pub rule: String,
     /// With `--logs`: time after an event's end in which a confirmation still counts, s.
-    #[arg(long, default_value_t = 0.5, requires = "logs")]
+    #[arg(long, default_value_t = 0.5, requires = "logs", value_parser = copre_tasks::cli::secs_from_0)]
     pub grace_secs: f64,
     /// With `--logs`: label stretches closer than this are one event, s.
-    #[arg(long, default_value_t = 0.1, requires = "logs")]
+    #[arg(long, default_value_t = 0.1, requires = "logs", value_parser = copre_tasks::cli::secs_from_0)]
     pub merge_secs: f64,
+    /// With `--logs`: accept the recordings' URDF although its inertials or joint limits are
+    /// not physical.
+    #[arg(long, requires = "logs")]
+    pub allow_nonphysical: bool,
     /// How much to run (`tiny` is the CI miniature).
     #[arg(long, value_enum, default_value = "quick")]
     pub profile: BenchProfile,
@@ -832,6 +836,7 @@ pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
                 rule: crate::cmd_detect::parse_rule(&a.rule)?,
                 grace_secs: a.grace_secs,
                 merge_secs: a.merge_secs,
+                allow_nonphysical: a.allow_nonphysical,
             };
             return crate::logs_bench::run(dir, &a.out, &settings);
         }

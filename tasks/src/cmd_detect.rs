@@ -11,8 +11,8 @@ use copre_detector::{
     Decision, Method, MethodConfig, ModelArtifact, TrainConfig, dataset::Role, evaluate_run,
     train_method,
 };
-use copre_robot::Chain;
 use copre_robot::recording::RecordingWriter;
+use copre_robot::{Chain, ChainOptions};
 
 use crate::usage;
 
@@ -57,6 +57,11 @@ pub struct TrainArgs {
     /// The chain's tip link (default: the URDF's leaf, or the known robot's).
     #[arg(long)]
     pub tip: Option<String>,
+    /// Accept the recordings' URDF although its inertials or joint limits are not physical
+    /// (negative or non-positive-definite inertia, zero masses, infinite limits); the model
+    /// remembers it, so calibrate and detect load the same chain.
+    #[arg(long)]
+    pub allow_nonphysical: bool,
 }
 
 /// Arguments of `copre calibrate`.
@@ -99,11 +104,31 @@ fn read_runs(files: &[(PathBuf, Option<String>)]) -> anyhow::Result<Vec<RunData>
     Ok(runs)
 }
 
+/// Refuses a recording too short for the model to confirm any contact: "0 contact events"
+/// for it would read as a clean run when nothing could have been detected.
+pub(crate) fn check_long_enough(artifact: &ModelArtifact, run: &RunData) -> anyhow::Result<()> {
+    let need = artifact.min_samples_to_confirm();
+    let got = run.samples.len();
+    if got < need {
+        let c = &artifact.config;
+        return Err(usage(anyhow::anyhow!(
+            "{}: too short: {got} sample(s) with commands; the model needs at least {need} (a \
+             window of L + H = {} samples for its first score, then K = {} scores to confirm a \
+             contact)",
+            run.path.display(),
+            c.window.span(),
+            c.confirm.k.max(1)
+        )));
+    }
+    Ok(())
+}
+
 /// The chain of a recording's URDF.
 pub(crate) fn chain_of(
     run: &RunData,
     base: Option<&str>,
     tip: Option<&str>,
+    options: ChainOptions,
 ) -> anyhow::Result<Chain> {
     let urdf = run.urdf_text.as_deref().ok_or_else(|| {
         usage(anyhow::anyhow!(
@@ -122,7 +147,8 @@ pub(crate) fn chain_of(
         ),
         (b, t, _) => (b, t),
     };
-    Chain::from_urdf_str(urdf, &run.path.display().to_string(), base, tip).map_err(usage)
+    Chain::from_urdf_str_with(urdf, &run.path.display().to_string(), base, tip, options)
+        .map_err(|e| usage(copre_tasks::cli::nonphysical_hint(e.into())))
 }
 
 /// `copre train`.
@@ -154,7 +180,8 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
     }
     let train_runs = read_runs(&tr)?;
     let val_runs = read_runs(&va)?;
-    let chain = chain_of(&train_runs[0], a.base.as_deref(), a.tip.as_deref())?;
+    let options = ChainOptions::default().with_allow_nonphysical(a.allow_nonphysical);
+    let chain = chain_of(&train_runs[0], a.base.as_deref(), a.tip.as_deref(), options)?;
     let method: Method = a
         .method
         .parse()
@@ -193,6 +220,8 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
         other => anyhow::Error::new(other),
     })?;
     bar.finish();
+    let mut artifact = artifact;
+    artifact.config.allow_nonphysical_urdf = a.allow_nonphysical;
     let s = artifact.config.training.clone();
     artifact
         .save(&a.out)
@@ -298,6 +327,7 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
     artifact
         .check_joints(&run.path, &run.meta.joint_names)
         .map_err(usage)?;
+    check_long_enough(&artifact, &run)?;
     let outs = evaluate_run(&artifact, &chain, &run.samples)?;
     let mut events = 0;
     let mut current: Option<(f64, f64, [f64; 3])> = None;

@@ -41,10 +41,10 @@ pub struct EvalArgs {
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Time after an event's end in which a confirmation still counts (and that FA_t skips), s.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, value_parser = copre_tasks::cli::secs_from_0)]
     pub grace_secs: f64,
     /// Label stretches closer than this are one event, s.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, value_parser = copre_tasks::cli::secs_from_0)]
     pub merge_secs: f64,
 }
 
@@ -152,11 +152,6 @@ pub fn evaluate_labelled(
 
 /// `copre eval`.
 pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
-    if !(a.grace_secs >= 0.0 && a.merge_secs >= 0.0) {
-        return Err(usage(anyhow::anyhow!(
-            "--grace-secs and --merge-secs must be ≥ 0"
-        )));
-    }
     let artifact = ModelArtifact::load(&a.model).map_err(usage)?;
     let cal = artifact.config.calibration.clone().ok_or_else(|| {
         usage(anyhow::anyhow!(
@@ -180,6 +175,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         artifact
             .check_joints(&run.path, &run.meta.joint_names)
             .map_err(usage)?;
+        crate::cmd_detect::check_long_enough(&artifact, &run)?;
         let gt = read_ground_truth(path).map_err(usage)?;
         if gt.contact_label.is_empty() {
             return Err(usage(anyhow::anyhow!(

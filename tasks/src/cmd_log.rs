@@ -253,7 +253,61 @@ fn write_recording(out: &mut String, rec: &Recording) -> std::fmt::Result {
             rec.states_before_first_command
         )?;
     }
-    write_timing(out, rec, &rec.timing)
+    write_timing(out, rec, &rec.timing)?;
+    list(
+        out,
+        "samples with NaN or infinite values",
+        non_finite_samples(rec),
+    )
+}
+
+/// One line per sample with a NaN or infinite value in its state or the command in force,
+/// naming the first such value (the detector flags these samples as faults).
+fn non_finite_samples(rec: &Recording) -> Vec<String> {
+    let mut lines = Vec::new();
+    for (i, s) in rec.samples.iter().enumerate() {
+        let (st, c) = (&s.state, &s.command);
+        let fields = [
+            ("q", &st.q_rad),
+            ("qd", &st.qd_rad_s),
+            ("tau", &st.tau_nm),
+            ("q_cmd", &c.q_rad),
+            ("qd_cmd", &c.qd_rad_s),
+            ("tau_ff", &c.tau_ff_nm),
+            ("kp", &c.kp),
+            ("kd", &c.kd),
+        ];
+        let bad = fields.iter().find_map(|(name, v)| {
+            v.iter()
+                .position(|x| !x.is_finite())
+                .map(|j| (name, j, v[j]))
+        });
+        if let Some((name, j, x)) = bad {
+            let joint = rec.meta.joint_names.get(j).map_or("?", String::as_str);
+            lines.push(format!(
+                "sample {i} (t = {:.6} s): {name} of joint {} (`{joint}`) is {x}",
+                st.t_secs,
+                j + 1
+            ));
+        }
+    }
+    lines
+}
+
+/// Writes `items` under the heading `what`: "none", or their count and the first
+/// [`MAX_LISTED`] of them.
+fn list(out: &mut String, what: &str, items: Vec<String>) -> std::fmt::Result {
+    if items.is_empty() {
+        return writeln!(out, "    {what}: none");
+    }
+    writeln!(out, "    {what}: {}", items.len())?;
+    for item in items.iter().take(MAX_LISTED) {
+        writeln!(out, "      {item}")?;
+    }
+    if items.len() > MAX_LISTED {
+        writeln!(out, "      ... and {} more", items.len() - MAX_LISTED)?;
+    }
+    Ok(())
 }
 
 fn write_timing(out: &mut String, rec: &Recording, t: &TimingReport) -> std::fmt::Result {
@@ -273,19 +327,6 @@ fn write_timing(out: &mut String, rec: &Recording, t: &TimingReport) -> std::fmt
         )?;
     }
     let time_of = |i: usize| rec.samples.get(i).map_or(f64::NAN, |s| s.state.t_secs);
-    let list = |out: &mut String, what: &str, items: Vec<String>| -> std::fmt::Result {
-        if items.is_empty() {
-            return writeln!(out, "    {what}: none");
-        }
-        writeln!(out, "    {what}: {}", items.len())?;
-        for item in items.iter().take(MAX_LISTED) {
-            writeln!(out, "      {item}")?;
-        }
-        if items.len() > MAX_LISTED {
-            writeln!(out, "      ... and {} more", items.len() - MAX_LISTED)?;
-        }
-        Ok(())
-    };
     list(
         out,
         &format!("gaps (> {GAP_FACTOR} × median)"),

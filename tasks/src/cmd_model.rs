@@ -6,8 +6,8 @@ use std::process::ExitCode;
 
 use anyhow::Context as _;
 use clap::Subcommand;
-use copre_robot::Chain;
 use copre_robot::math::default_gravity;
+use copre_robot::{Chain, ChainOptions};
 
 /// Subcommands of `copre model`.
 #[derive(Debug, Subcommand)]
@@ -25,14 +25,25 @@ pub enum ModelCommand {
         /// Joint positions in rad, comma separated (default: all zero).
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         q: Option<Vec<f64>>,
+        /// Accept inertials and joint limits that are not physical (negative or
+        /// non-positive-definite inertia, zero masses, infinite limits) on purpose.
+        #[arg(long)]
+        allow_nonphysical: bool,
     },
 }
 
 /// Runs a `copre model` subcommand.
 pub fn run(cmd: ModelCommand) -> anyhow::Result<ExitCode> {
     match cmd {
-        ModelCommand::Check { urdf, base, tip, q } => {
-            let report = check(&urdf, base.as_deref(), tip.as_deref(), q)?;
+        ModelCommand::Check {
+            urdf,
+            base,
+            tip,
+            q,
+            allow_nonphysical,
+        } => {
+            let options = ChainOptions::default().with_allow_nonphysical(allow_nonphysical);
+            let report = check(&urdf, base.as_deref(), tip.as_deref(), q, options)?;
             print!("{report}");
             Ok(ExitCode::SUCCESS)
         }
@@ -45,14 +56,17 @@ fn check(
     base: Option<&str>,
     tip: Option<&str>,
     q: Option<Vec<f64>>,
+    options: ChainOptions,
 ) -> anyhow::Result<String> {
-    let chain = Chain::from_urdf_file(urdf, base, tip).map_err(|e| {
+    let chain = Chain::from_urdf_file_with(urdf, base, tip, options).map_err(|e| {
         // Read and parse errors already name the file; the others get it as context.
         let named = matches!(
             e,
-            copre_robot::Error::Io { .. } | copre_robot::Error::Urdf { .. }
+            copre_robot::Error::Io { .. }
+                | copre_robot::Error::Urdf { .. }
+                | copre_robot::Error::Nonphysical { .. }
         );
-        let e = anyhow::Error::new(e);
+        let e = copre_tasks::cli::nonphysical_hint(anyhow::Error::new(e));
         crate::usage(if named {
             e
         } else {
@@ -162,6 +176,7 @@ mod tests {
             None,
             None,
             Some(vec![0.0, 1.0, 1.0, 0.0, 0.0, 0.0]),
+            ChainOptions::default(),
         )
         .unwrap();
         for want in [
@@ -178,7 +193,14 @@ mod tests {
 
     #[test]
     fn wrong_q_length_is_a_usage_error_naming_the_file() {
-        let e = check(&model("g1_right_arm.urdf"), None, None, Some(vec![0.0; 3])).unwrap_err();
+        let e = check(
+            &model("g1_right_arm.urdf"),
+            None,
+            None,
+            Some(vec![0.0; 3]),
+            ChainOptions::default(),
+        )
+        .unwrap_err();
         assert!(e.downcast_ref::<crate::UsageError>().is_some());
         let msg = format!("{e:#}");
         assert!(
@@ -189,7 +211,14 @@ mod tests {
 
     #[test]
     fn bad_link_is_a_usage_error() {
-        let e = check(&model("arx_l5.urdf"), None, Some("hand"), None).unwrap_err();
+        let e = check(
+            &model("arx_l5.urdf"),
+            None,
+            Some("hand"),
+            None,
+            ChainOptions::default(),
+        )
+        .unwrap_err();
         assert!(e.downcast_ref::<crate::UsageError>().is_some());
         let msg = format!("{e:#}");
         assert!(

@@ -5,6 +5,7 @@
 //! Exit codes: 0 success, 1 the task ran and failed, 2 bad usage or bad input.
 
 pub mod app;
+pub mod cli;
 
 use std::process::ExitCode;
 
@@ -23,6 +24,13 @@ impl std::error::Error for UsageError {}
 /// Wraps an error as a [`UsageError`] so that `main` exits with code 2.
 pub fn usage(e: impl Into<anyhow::Error>) -> anyhow::Error {
     anyhow::Error::new(UsageError(e.into()))
+}
+
+/// Parses the process's arguments as `P` with negative numbers allowed as values
+/// ([`cli::with_negative_numbers`]); exits as clap does (code 2) on a usage error, printing it.
+pub fn parse_args<P: clap::Parser>() -> P {
+    let matches = cli::with_negative_numbers(<P as clap::CommandFactory>::command()).get_matches();
+    <P as clap::FromArgMatches>::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
 }
 
 /// A command's result as the process's exit code, printing the error (code 2 for a

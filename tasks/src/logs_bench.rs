@@ -23,7 +23,7 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use copre_detector::calibrate::{CalibrationRule, ScoreSeries};
-use copre_detector::dataset::{MANIFEST_FILE, Manifest, Role, RunData};
+use copre_detector::dataset::{MANIFEST_FILE, Manifest, ManifestEntry, Role, RunData};
 use copre_detector::evaluate_run;
 use copre_detector::metrics::{RecallCi, TrialOutcome, recall_with_ci};
 use copre_robot::recording::read_ground_truth;
@@ -54,6 +54,8 @@ pub struct LogBenchSettings {
     pub grace_secs: f64,
     /// Label stretches closer than this are one event, s.
     pub merge_secs: f64,
+    /// Accept the recordings' URDF although it fails the physical checks.
+    pub allow_nonphysical: bool,
 }
 
 /// One method's results.
@@ -123,20 +125,14 @@ struct LogData {
     contact: Vec<(RunData, Vec<(f64, bool)>)>,
 }
 
-fn role_name(r: Role) -> &'static str {
-    match r {
-        Role::Train => "train",
-        Role::Validation => "validation",
-        Role::Calibration => "calibration",
-        Role::HeldoutTask => "heldout_task",
-        Role::HeldoutBroad => "heldout_broad",
-        Role::Crossfit => "crossfit",
-        Role::Contact => "contact",
-    }
-}
-
 fn read_logs(dir: &Path) -> anyhow::Result<(LogData, Vec<DataRow>)> {
     let mpath = dir.join(MANIFEST_FILE);
+    if mpath.exists() && !mpath.is_file() {
+        return Err(usage(anyhow::anyhow!(
+            "{}: is not a file; --logs needs a manifest file giving each recording a role",
+            mpath.display()
+        )));
+    }
     if !mpath.is_file() {
         return Err(usage(anyhow::anyhow!(
             "{}: not found; --logs needs a manifest giving each recording a role (train, \
@@ -154,9 +150,12 @@ fn read_logs(dir: &Path) -> anyhow::Result<(LogData, Vec<DataRow>)> {
     };
     let mut rows: BTreeMap<(String, String), DataRow> = BTreeMap::new();
     let mut joints: Option<(PathBuf, Vec<String>)> = None;
-    for e in &manifest.files {
+    for (i, e) in manifest.files.iter().enumerate() {
         if e.role == Role::Crossfit {
             continue;
+        }
+        if e.role != Role::Contact {
+            check_contact_free(&mpath, i, e)?;
         }
         let run = RunData::read(&e.path, e.kind.clone()).map_err(usage)?;
         if let Some(note) = run.timing_note() {
@@ -185,9 +184,9 @@ fn read_logs(dir: &Path) -> anyhow::Result<(LogData, Vec<DataRow>)> {
         };
         let kind = e.kind.clone().unwrap_or_else(|| "–".to_owned());
         let row = rows
-            .entry((role_name(e.role).to_owned(), kind.clone()))
+            .entry((e.role.name().to_owned(), kind.clone()))
             .or_insert_with(|| DataRow {
-                role: role_name(e.role).to_owned(),
+                role: e.role.name().to_owned(),
                 kind,
                 files: 0,
                 samples: 0,
@@ -236,6 +235,25 @@ fn read_logs(dir: &Path) -> anyhow::Result<(LogData, Vec<DataRow>)> {
     Ok((d, rows.into_values().collect()))
 }
 
+/// Refuses a contact trial (a recording whose contact label is ever 1) in a role that must be
+/// contact-free: training, validation or calibration on it would teach the detector that
+/// contact is normal, and held-out FA_t on it would count true detections as false alarms.
+fn check_contact_free(manifest: &Path, i: usize, e: &ManifestEntry) -> anyhow::Result<()> {
+    let gt = read_ground_truth(&e.path).map_err(usage)?;
+    if let Some((t, _)) = gt.contact_label.iter().find(|(_, c)| *c) {
+        return Err(usage(anyhow::anyhow!(
+            "{}: files[{i}] (`{}`, role {}): the recording's /ground_truth/contact_label \
+             marks contact from t = {t:.3} s; expected a contact-free recording for role {} \
+             (give a contact trial the role `contact`)",
+            manifest.display(),
+            e.path.display(),
+            e.role.name(),
+            e.role.name()
+        )));
+    }
+    Ok(())
+}
+
 fn series_of(outs: &[copre_detector::stream::DetectorOutput]) -> ScoreSeries {
     ScoreSeries {
         t_secs: outs.iter().map(|o| o.t_secs).collect(),
@@ -249,13 +267,9 @@ fn series_of(outs: &[copre_detector::stream::DetectorOutput]) -> ScoreSeries {
 /// Usage errors for a bad folder or manifest; training and scoring errors.
 pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitCode> {
     let start = Instant::now();
-    if !(s.grace_secs >= 0.0 && s.merge_secs >= 0.0) {
-        return Err(usage(anyhow::anyhow!(
-            "--grace-secs and --merge-secs must be ≥ 0"
-        )));
-    }
     let (d, data) = read_logs(dir)?;
-    let chain = crate::cmd_detect::chain_of(&d.train[0], None, None)?;
+    let options = copre_robot::ChainOptions::default().with_allow_nonphysical(s.allow_nonphysical);
+    let chain = crate::cmd_detect::chain_of(&d.train[0], None, None, options)?;
     eprintln!(
         "logs: {} training, {} validation, {} calibration, {} held-out, {} contact recordings \
          of `{}`",
@@ -337,6 +351,7 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
             };
             let (mut alarm, mut free) = (0.0, 0.0);
             for (run, labels) in &d.contact {
+                crate::cmd_detect::check_long_enough(artifact, run)?;
                 let outs = evaluate_run(artifact, &chain, &run.samples)
                     .with_context(|| format!("scoring {}", run.path.display()))?;
                 let lab = evaluate_labelled(&series_of(&outs), labels, rule);

@@ -84,7 +84,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 }
 
 fn main() -> ExitCode {
-    copre_tasks::exit_code(run(Cli::parse()))
+    let cli = copre_tasks::parse_args();
+    copre_tasks::exit_code(run(cli))
 }
 
 #[cfg(test)]
@@ -94,6 +95,6 @@ mod tests {
 
     #[test]
     fn cli_definition_is_consistent() {
-        Cli::command().debug_assert();
+        copre_tasks::cli::with_negative_numbers(Cli::command()).debug_assert();
     }
 }

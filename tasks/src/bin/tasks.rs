@@ -28,7 +28,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli: Cli = copre_tasks::parse_args();
     copre_tasks::exit_code(match cli.command {
         Command::Place(a) => app::place(a),
         Command::InsertBook(a) => app::insert_book(a),
@@ -42,6 +42,6 @@ mod tests {
 
     #[test]
     fn cli_definition_is_consistent() {
-        Cli::command().debug_assert();
+        copre_tasks::cli::with_negative_numbers(Cli::command()).debug_assert();
     }
 }

@@ -159,6 +159,7 @@ mod arx_driver_detector;
 mod benchmark_mini;
 mod demo_place;
 mod detect_cli;
+mod hostile_input;
 mod import_csv;
 mod log_info;
 mod logs_benchmark;

@@ -1,0 +1,494 @@
+//! Issue 15's findings on recordings, manifests and flags, one regression test each, run as a
+//! user runs `copre`: each bad input is refused with exit code 2 and a message naming the file
+//! (and the entry, message or flag) and what was expected; or, where the input is legal but
+//! suspicious (NaN samples), reported.
+
+#![allow(clippy::unwrap_used)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use copre_robot::recording::{RecordingMeta, RecordingWriter};
+use copre_robot::{JointCommand, JointState, models};
+use serde_json::json;
+
+fn copre(args: &[&str]) -> Output {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    Command::new(env!("CARGO_BIN_EXE_copre"))
+        .args(args)
+        .current_dir(root)
+        .output()
+        .unwrap()
+}
+
+fn text(out: &[u8]) -> String {
+    String::from_utf8_lossy(out).into_owned()
+}
+
+/// Runs `copre ARGS`, asserts exit code 2 and that stderr holds every one of `want`.
+fn refused(args: &[&str], want: &[&str]) {
+    let out = copre(args);
+    let stderr = text(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "copre {args:?}\nstdout: {}\nstderr: {stderr}",
+        text(&out.stdout)
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    for w in want {
+        assert!(stderr.contains(w), "{w:?} missing in: {stderr}");
+    }
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// The shipped ARX model (calibrated).
+fn arx_model() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/arx-copre")
+}
+
+/// An ARX recording of `n` samples at 50 Hz (holding still, τ constant), with `edit` applied
+/// to each state; and, when `contact_from` is given, a contact label that turns 1 then.
+fn write_arx(
+    path: &Path,
+    n: usize,
+    contact_from: Option<f64>,
+    edit: impl Fn(usize, &mut JointState),
+) {
+    let chain = models::arx_l5().unwrap();
+    let meta = RecordingMeta {
+        robot: "arx_l5".into(),
+        joint_names: chain.joint_names(),
+        sample_period_secs: 0.02,
+        producer: "hostile_input test".into(),
+        extra: BTreeMap::new(),
+    };
+    let mut w = RecordingWriter::create(path, &meta, Some(chain.urdf_text())).unwrap();
+    // A command at time 0 even without states, so that the recording has commands.
+    w.write_command(
+        0.0,
+        &JointCommand::hold(vec![0.0; 6], vec![10.0; 6], vec![1.0; 6]),
+    )
+    .unwrap();
+    for i in 0..n {
+        let t = i as f64 * 0.02;
+        let mut state = JointState {
+            t_secs: t,
+            q_rad: vec![0.0; 6],
+            qd_rad_s: vec![0.0; 6],
+            tau_nm: vec![0.5; 6],
+        };
+        edit(i, &mut state);
+        w.write_state(&state).unwrap();
+        if let Some(t0) = contact_from {
+            w.write_contact_label(t, t >= t0).unwrap();
+        }
+    }
+    w.finish().unwrap();
+}
+
+// ---- MCAP ----
+
+/// Regression: NaN values passed `copre log info` without a word (the detector flags them as
+/// faults, but the summary gave no hint). They are now listed, sample, field and joint.
+#[test]
+fn log_info_reports_nan_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("nan.mcap");
+    write_arx(&path, 20, None, |i, st| {
+        if i == 7 {
+            st.tau_nm[2] = f64::NAN;
+        }
+    });
+    let out = copre(&["log", "info", s(&path)]);
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    for want in [
+        "samples with NaN or infinite values: 1",
+        "sample 7 (t = 0.140000 s): tau of joint 3 (`joint3`) is NaN",
+    ] {
+        assert!(stdout.contains(want), "{want:?} missing in:\n{stdout}");
+    }
+    let clean = dir.path().join("clean.mcap");
+    write_arx(&clean, 20, None, |_, _| {});
+    let stdout = text(&copre(&["log", "info", s(&clean)]).stdout);
+    assert!(
+        stdout.contains("samples with NaN or infinite values: none"),
+        "{stdout}"
+    );
+}
+
+/// Regression: recordings of 0, 1 or 2 samples gave "0 contact event(s)" with exit code 0, as
+/// if a clean run had been watched. They are now "too short", naming the minimum.
+#[test]
+fn detect_refuses_recordings_too_short_to_confirm_a_contact() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = arx_model();
+    for n in [0, 1, 2] {
+        let path = dir.path().join(format!("short{n}.mcap"));
+        write_arx(&path, n, None, |_, _| {});
+        refused(
+            &["detect", "--model", s(&model), s(&path)],
+            &[
+                &format!("short{n}.mcap: too short: {n} sample(s)"),
+                "the model needs at least",
+            ],
+        );
+    }
+}
+
+/// Regression: a state stamped before time zero was dropped from `copre detect`'s output
+/// without a word. The recording is now refused, naming the message and its time.
+#[test]
+fn detect_refuses_a_negative_stamp() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("negative.mcap");
+    write_negative_stamp(&path);
+    refused(
+        &["detect", "--model", s(&arx_model()), s(&path)],
+        &[
+            "negative.mcap",
+            "`/joint_states` message 1 is stamped -0.25 s",
+            "expected a time at or after 0",
+        ],
+    );
+}
+
+/// Writes, with the mcap crate as another tool would, copre metadata for the ARX joints and
+/// three `/joint_states`, the second stamped −0.25 s.
+fn write_negative_stamp(path: &Path) {
+    let names: Vec<String> = models::arx_l5().unwrap().joint_names();
+    let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .create(file)
+        .unwrap();
+    w.write_metadata(&mcap::records::Metadata {
+        name: "copre".into(),
+        metadata: BTreeMap::from([
+            ("format_version".into(), "1".into()),
+            ("robot".into(), "arx_l5".into()),
+            ("joint_names".into(), serde_json::to_string(&names).unwrap()),
+            ("sample_period_secs".into(), "0.02".into()),
+            ("producer".into(), "test".into()),
+        ]),
+    })
+    .unwrap();
+    let schema = w
+        .add_schema("sensor_msgs/msg/JointState", "ros2msg", b"")
+        .unwrap();
+    let ch = w
+        .add_channel(schema, "/joint_states", "cdr", &BTreeMap::new())
+        .unwrap();
+    for (i, (sec, nanosec)) in [(0i32, 0u32), (-1, 750_000_000), (0, 40_000_000)]
+        .into_iter()
+        .enumerate()
+    {
+        let header = mcap::records::MessageHeader {
+            channel_id: ch,
+            sequence: i as u32,
+            log_time: i as u64 * 20_000_000,
+            publish_time: i as u64 * 20_000_000,
+        };
+        w.write_to_known_channel(&header, &cdr_joint_state(sec, nanosec, &names))
+            .unwrap();
+    }
+    w.finish().unwrap();
+}
+
+/// A little-endian CDR JointState with zeros for every joint.
+fn cdr_joint_state(sec: i32, nanosec: u32, names: &[String]) -> Vec<u8> {
+    let mut b = vec![0u8, 1, 0, 0];
+    let pad = |b: &mut Vec<u8>, n: usize| {
+        while !(b.len() - 4).is_multiple_of(n) {
+            b.push(0)
+        }
+    };
+    let u32_ = |b: &mut Vec<u8>, x: u32| {
+        pad(b, 4);
+        b.extend_from_slice(&x.to_le_bytes())
+    };
+    u32_(&mut b, sec as u32);
+    u32_(&mut b, nanosec);
+    u32_(&mut b, 1);
+    b.push(0);
+    u32_(&mut b, names.len() as u32);
+    for n in names {
+        u32_(&mut b, n.len() as u32 + 1);
+        b.extend_from_slice(n.as_bytes());
+        b.push(0);
+    }
+    for _ in 0..3 {
+        u32_(&mut b, names.len() as u32);
+        for _ in names {
+            pad(&mut b, 8);
+            b.extend_from_slice(&0f64.to_le_bytes());
+        }
+    }
+    b
+}
+
+// ---- manifests ----
+
+/// A log folder `dir/logs` with a manifest of `entries` (JSON), and the `benchmark --logs`
+/// arguments for it.
+fn logs_folder(dir: &Path, manifest: serde_json::Value) -> (PathBuf, Vec<String>) {
+    let logs = dir.join("logs");
+    std::fs::create_dir_all(&logs).unwrap();
+    std::fs::write(logs.join("manifest.json"), manifest.to_string()).unwrap();
+    let args = [
+        "benchmark",
+        "--logs",
+        s(&logs),
+        "--profile",
+        "tiny",
+        "--out",
+        s(&dir.join("out")),
+    ]
+    .map(str::to_owned)
+    .to_vec();
+    (logs, args)
+}
+
+fn refused_owned(args: &[String], want: &[&str]) {
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    refused(&args, want);
+}
+
+/// Regression: an entry `../x.mcap` or an absolute path was read from outside the folder. It
+/// is now refused naming the manifest, the entry and what a path must be.
+#[test]
+fn a_manifest_entry_outside_the_folder_is_refused() {
+    for path in ["../elsewhere.mcap", "/etc/hostname", "a/../../b.mcap"] {
+        let dir = tempfile::tempdir().unwrap();
+        let (_, args) = logs_folder(
+            dir.path(),
+            json!({"files": [
+                {"path": "fine.mcap", "role": "train"},
+                {"path": path, "role": "validation"}
+            ]}),
+        );
+        refused_owned(
+            &args,
+            &[
+                "manifest.json",
+                &format!("files[1] (`{path}`)"),
+                "leaves the manifest's folder",
+                "without `..`",
+            ],
+        );
+    }
+}
+
+/// Regression: 3,000 copies of one entry ran past two minutes, each trained on again. A
+/// repeated entry is now refused at once, naming both entries.
+#[test]
+fn a_duplicate_manifest_entry_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let files: Vec<_> = (0..3000)
+        .map(|_| json!({"path": "run.mcap", "role": "train"}))
+        .collect();
+    let (_, args) = logs_folder(dir.path(), json!({ "files": files }));
+    refused_owned(
+        &args,
+        &[
+            "manifest.json",
+            "files[1] (`run.mcap`) names the recording files[0] names, both as train",
+            "expected each recording once",
+        ],
+    );
+}
+
+/// Regression: one file as both train and validation (checkpoints chosen on the training
+/// data), or as calibration and contact (γ set on the evaluation data), or spelled `./a.mcap`
+/// and `a.mcap`, was accepted. It is now refused naming both roles.
+#[test]
+fn one_file_in_two_roles_is_refused() {
+    for (a, b, path_b, roles) in [
+        (
+            "train",
+            "validation",
+            "a.mcap",
+            "as train and as validation",
+        ),
+        (
+            "calibration",
+            "contact",
+            "./a.mcap",
+            "as calibration and as contact",
+        ),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let (_, args) = logs_folder(
+            dir.path(),
+            json!({"files": [
+                {"path": "a.mcap", "role": a},
+                {"path": path_b, "role": b}
+            ]}),
+        );
+        refused_owned(
+            &args,
+            &[
+                "manifest.json",
+                &format!("files[1] (`{path_b}`) names the recording files[0] names, {roles}"),
+            ],
+        );
+    }
+}
+
+/// Regression: a contact trial given the role `train` was trained on (the detector learns
+/// contact as normal). A recording whose contact label marks contact is now refused in every
+/// contact-free role, naming the entry and when the contact starts.
+#[test]
+fn a_contact_trial_as_training_data_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (logs, args) = logs_folder(
+        dir.path(),
+        json!({"files": [
+            {"path": "clean.mcap", "role": "train"},
+            {"path": "bump.mcap", "role": "train"},
+            {"path": "clean2.mcap", "role": "validation"}
+        ]}),
+    );
+    write_arx(&logs.join("clean.mcap"), 60, Some(100.0), |_, _| {});
+    write_arx(&logs.join("bump.mcap"), 60, Some(0.5), |_, _| {});
+    write_arx(&logs.join("clean2.mcap"), 60, Some(100.0), |_, _| {});
+    refused_owned(
+        &args,
+        &[
+            "manifest.json",
+            "files[1]",
+            "bump.mcap",
+            "role train",
+            "marks contact from t = 0.500 s",
+            "expected a contact-free recording",
+        ],
+    );
+}
+
+/// Regression: unknown keys (a typo such as `"rol"`, or a key copre does not read) were
+/// ignored. They are now refused naming the key and its line.
+#[test]
+fn unknown_manifest_keys_are_refused() {
+    for (manifest, key) in [
+        (
+            json!({"files": [{"path": "a.mcap", "role": "train", "weight": 2}]}),
+            "unknown field `weight`",
+        ),
+        (
+            json!({"files": [], "comment": "mine"}),
+            "unknown field `comment`",
+        ),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let (_, args) = logs_folder(dir.path(), manifest);
+        refused_owned(
+            &args,
+            &["manifest.json", "not a data manifest", key, "line 1"],
+        );
+    }
+}
+
+/// Regression: with a folder named `manifest.json`, `copre train --data DIR` fell back to
+/// every .mcap of the folder, contact trials included, and `benchmark --logs` said "not
+/// found". Both now say the manifest is not a file.
+#[test]
+fn a_folder_named_manifest_json_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    std::fs::create_dir_all(data.join("manifest.json")).unwrap();
+    write_arx(&data.join("run.mcap"), 60, None, |_, _| {});
+    refused(
+        &[
+            "train",
+            "--data",
+            s(&data),
+            "--out",
+            s(&dir.path().join("model")),
+        ],
+        &["manifest.json", "is not a file"],
+    );
+    refused(
+        &[
+            "benchmark",
+            "--logs",
+            s(&data),
+            "--out",
+            s(&dir.path().join("out")),
+        ],
+        &["manifest.json", "is not a file"],
+    );
+}
+
+// ---- flags ----
+
+/// Regression: `--grace-secs inf` (and `nan`, `-1`) was accepted and every late alarm counted
+/// as a detection. Such values are now refused naming the flag and the range.
+#[test]
+fn non_finite_or_negative_seconds_are_refused_naming_the_flag() {
+    for (flag, value) in [
+        ("--grace-secs", "inf"),
+        ("--grace-secs", "nan"),
+        ("--merge-secs", "-1"),
+        ("--grace-secs", "1e300"),
+    ] {
+        refused(
+            &["eval", "--model", s(&arx_model()), flag, value, "run.mcap"],
+            &[flag, "expected seconds from 0 to 3600", value],
+        );
+        refused(
+            &["benchmark", "--logs", "logs", "--out", "out", flag, value],
+            &[flag, "expected seconds from 0 to 3600"],
+        );
+    }
+}
+
+/// Regression: `--x -1` was rejected by the parser as "unexpected argument '-1'"; only
+/// `--x=-1` reached the flag's own check, which names the range. A negative number is now the
+/// flag's value either way.
+#[test]
+fn a_negative_number_is_a_flag_value() {
+    for args in [
+        ["sim", "gauge", "--robot", "arx", "--speed-m-s", "-1"],
+        ["sim", "gauge", "--robot", "arx", "--speed-m-s=-1", "--"],
+    ] {
+        let args: Vec<&str> = args.into_iter().filter(|a| *a != "--").collect();
+        refused(&args, &["--speed-m-s must be in (0, 0.05] m/s", "got -1"]);
+    }
+    refused(
+        &["train", "--data", "x", "--out", "y", "--seed", "-1"],
+        &["invalid value '-1' for '--seed <SEED>'"],
+    );
+}
+
+/// A URDF that fails the physical checks (a negative moment of inertia) is refused with a hint at
+/// `--allow-nonphysical`, which loads it on purpose.
+#[test]
+fn allow_nonphysical_loads_a_nonphysical_urdf_on_purpose() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = dir.path().join("bad.urdf");
+    let good = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../robot/models/arx_l5.urdf"),
+    )
+    .unwrap();
+    // A negative moment of inertia on the third link (a negative mass is refused outright).
+    let (i, _) = good.match_indices("ixx=\"").nth(2).unwrap();
+    let at = i + "ixx=\"".len();
+    let bad = format!("{}-{}", &good[..at], &good[at..]);
+    std::fs::write(&urdf, bad).unwrap();
+    refused(
+        &["model", "check", s(&urdf)],
+        &[
+            "bad.urdf",
+            "inertia",
+            "--allow-nonphysical accepts it on purpose",
+        ],
+    );
+    let out = copre(&["model", "check", s(&urdf), "--allow-nonphysical"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("base_link -> eef_link, 6 joints"));
+}
