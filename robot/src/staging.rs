@@ -12,8 +12,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// The staged paths of this process, by guard id.
-static STAGED: Mutex<BTreeMap<u64, PathBuf>> = Mutex::new(BTreeMap::new());
+/// The staged paths of this process, by guard id; `None` once [`remove_staged`] ran (the
+/// process is exiting), when a path staged after it is removed at once.
+static STAGED: Mutex<Option<BTreeMap<u64, PathBuf>>> = Mutex::new(Some(BTreeMap::new()));
 /// The next guard id.
 static NEXT_ID: AtomicU64 = AtomicU64::new(0);
 
@@ -25,36 +26,62 @@ pub struct Staged {
 }
 
 impl Staged {
-    /// Registers `path` (a file or a folder).
+    /// Registers `path` (a file or a folder). After [`remove_staged`] (the process is being
+    /// interrupted) the path is removed at once instead: a writer that started meanwhile
+    /// leaves nothing either.
     pub fn new(path: &Path) -> Self {
         let id = NEXT_ID.fetch_add(1, Ordering::Relaxed);
-        lock().insert(id, path.to_path_buf());
+        match lock().as_mut() {
+            Some(map) => {
+                map.insert(id, path.to_path_buf());
+            }
+            None => {
+                remove_path(path);
+            }
+        }
         Self { id }
     }
 }
 
 impl Drop for Staged {
     fn drop(&mut self) {
-        lock().remove(&self.id);
+        if let Some(map) = lock().as_mut() {
+            map.remove(&self.id);
+        }
     }
 }
 
-fn lock() -> std::sync::MutexGuard<'static, BTreeMap<u64, PathBuf>> {
+fn lock() -> std::sync::MutexGuard<'static, Option<BTreeMap<u64, PathBuf>>> {
     // A panic while holding the lock cannot leave the map inconsistent (one insert or remove).
     STAGED.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// Removes every staged path of this process and forgets it; returns how many were removed.
-/// For an interrupt handler, which then exits: a writer still running after it finds its file
-/// gone and fails. Best effort: a path that cannot be removed is skipped.
-pub fn remove_staged() -> usize {
-    remove_where(|_| true)
+/// Removes a file or a folder; whether it could be.
+fn remove_path(p: &Path) -> bool {
+    if p.is_dir() {
+        std::fs::remove_dir_all(p).is_ok()
+    } else {
+        std::fs::remove_file(p).is_ok()
+    }
 }
 
-/// Removes and forgets the staged paths for which `pick` is true.
+/// Removes every staged path of this process; returns how many were removed. For an interrupt
+/// handler, which then exits: from now on a newly staged path is removed at once, and a writer
+/// still running finds its file gone and fails. Best effort: a path that cannot be removed is
+/// skipped.
+pub fn remove_staged() -> usize {
+    let all = lock().take().unwrap_or_default();
+    all.values().filter(|p| remove_path(p)).count()
+}
+
+/// Removes and forgets the staged paths for which `pick` is true (staging goes on).
+#[cfg(test)]
 fn remove_where(pick: impl Fn(&Path) -> bool) -> usize {
     let picked: Vec<PathBuf> = {
-        let mut map = lock();
+        let mut guard = lock();
+        let Some(map) = guard.as_mut() else {
+            return 0;
+        };
         let ids: Vec<u64> = map
             .iter()
             .filter(|(_, p)| pick(p))
@@ -62,21 +89,15 @@ fn remove_where(pick: impl Fn(&Path) -> bool) -> usize {
             .collect();
         ids.iter().filter_map(|id| map.remove(id)).collect()
     };
-    picked
-        .iter()
-        .filter(|p| {
-            if p.is_dir() {
-                std::fs::remove_dir_all(p).is_ok()
-            } else {
-                std::fs::remove_file(p).is_ok()
-            }
-        })
-        .count()
+    picked.iter().filter(|p| remove_path(p)).count()
 }
 
 /// The paths staged now (for tests and diagnostics), in registration order.
 pub fn staged_paths() -> Vec<PathBuf> {
-    lock().values().cloned().collect()
+    lock()
+        .as_ref()
+        .map(|m| m.values().cloned().collect())
+        .unwrap_or_default()
 }
 
 /// Whether the process `pid` is gone, so that what it staged is stale. On Linux from

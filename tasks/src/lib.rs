@@ -26,6 +26,25 @@ pub fn usage(e: impl Into<anyhow::Error>) -> anyhow::Error {
     anyhow::Error::new(UsageError(e.into()))
 }
 
+/// The exit code after an interrupt (128 + SIGINT, as shells report it).
+pub const INTERRUPTED_EXIT_CODE: i32 = 130;
+
+/// Installs the binaries' interrupt handler: on Ctrl-C (SIGINT), SIGTERM or SIGHUP it removes
+/// the unfinished recordings and model folders this process is writing
+/// ([`copre_robot::staging::remove_staged`]) and exits with [`INTERRUPTED_EXIT_CODE`].
+/// Without it the default action would end the process and leave them behind. A failure to
+/// install it (a handler already set) is reported and the command runs on.
+pub fn install_interrupt_handler() {
+    let installed = ctrlc::set_handler(|| {
+        let n = copre_robot::staging::remove_staged();
+        eprintln!("interrupted: removed {n} unfinished file(s)");
+        std::process::exit(INTERRUPTED_EXIT_CODE);
+    });
+    if let Err(e) = installed {
+        eprintln!("warning: no interrupt handler ({e}); Ctrl-C may leave .partial files");
+    }
+}
+
 /// Parses the process's arguments as `P` with negative numbers allowed as values
 /// ([`cli::with_negative_numbers`]); exits as clap does (code 2) on a usage error, printing it.
 pub fn parse_args<P: clap::Parser>() -> P {

@@ -14,14 +14,40 @@ use anyhow::Context as _;
 
 use self::results::Results;
 
-/// Writes `text` to `path` atomically (temporary file, then rename).
+/// Writes `text` to `path` atomically: to a hidden temporary file beside it
+/// (`.NAME.*.partial`, removed on an error or Ctrl-C), then renamed into place.
 ///
 /// # Errors
 /// I/O errors naming the file.
 pub fn write_atomically(path: &Path, text: &str) -> anyhow::Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))
+    use std::io::Write as _;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut tmp = tempfile::Builder::new()
+        .prefix(&format!(".{name}."))
+        .suffix(".partial")
+        .tempfile_in(dir)
+        .with_context(|| format!("writing {}", path.display()))?;
+    let _staged = copre_robot::staging::Staged::new(tmp.path());
+    tmp.write_all(text.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
+    #[cfg(unix)]
+    {
+        // Temporary files are private (0600); a report or CSV is an ordinary file.
+        use std::os::unix::fs::PermissionsExt;
+        let _ = tmp
+            .as_file()
+            .set_permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    tmp.persist(path)
+        .with_context(|| format!("renaming to {}", path.display()))?;
+    Ok(())
 }
 
 /// Draws the plots into `out/plots/`, then writes `out/results.json` and `out/report.md`.

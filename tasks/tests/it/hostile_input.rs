@@ -492,3 +492,66 @@ fn allow_nonphysical_loads_a_nonphysical_urdf_on_purpose() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert!(text(&out.stdout).contains("base_link -> eef_link, 6 joints"));
 }
+
+// ---- interrupted writes ----
+
+/// The hidden temporary recordings (`.NAME.*.partial`) in `dir`.
+fn partials(dir: &Path) -> Vec<PathBuf> {
+    std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.path())
+                .filter(|p| p.to_string_lossy().ends_with(".partial"))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Regression: Ctrl-C during `copre sim record` (or `import csv`) left the hidden
+/// `.NAME.*.partial` file of the recording being written. The binaries' interrupt handler now
+/// removes it and exits with 130.
+#[test]
+fn ctrl_c_removes_the_recording_being_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("rec");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_copre"))
+        .args([
+            "sim",
+            "record",
+            "--robot",
+            "arx",
+            "--profile",
+            "quick",
+            "--jobs",
+            "1",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait, boundedly, until a recording is being written.
+    let mut seen = Vec::new();
+    for _ in 0..1200 {
+        seen = partials(&out);
+        if !seen.is_empty() || child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert!(!seen.is_empty(), "no recording was being written");
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let result = child.wait_with_output().unwrap();
+    let stderr = text(&result.stderr);
+    assert_eq!(result.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted: removed"), "{stderr}");
+    assert_eq!(partials(&out), Vec::<PathBuf>::new(), "{stderr}");
+}
