@@ -3,6 +3,7 @@
 // clippy.toml allows unwrap inside #[test] functions only; the helpers here are test code too.
 #![allow(clippy::unwrap_used)]
 
+mod corpus;
 mod determinism;
 mod exclusion;
 mod files;

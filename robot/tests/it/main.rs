@@ -4,6 +4,7 @@
 #![allow(clippy::unwrap_used)]
 
 mod common;
+mod corpus;
 mod dynamics_identities;
 mod energy;
 mod fuzz_mcap;

@@ -159,6 +159,8 @@ mod arx_driver_detector;
 mod benchmark_mini;
 mod demo_place;
 mod detect_cli;
+mod fuzz_cli;
+mod fuzz_import;
 mod hostile_input;
 mod import_csv;
 mod log_info;
