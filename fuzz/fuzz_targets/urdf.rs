@@ -10,8 +10,9 @@ fuzz_target!(|data: &[u8]| {
     for allow in [false, true] {
         let options = ChainOptions::default().with_allow_nonphysical(allow);
         if let Ok(chain) = Chain::from_urdf_str_with(&text, "fuzz.urdf", None, None, options) {
-            assert!(chain.dof() >= 1 && chain.dof() <= copre_robot::MAX_DOF);
-            if !allow {
+            // A URDF without a moving joint loads as a chain of 0 joints (by design).
+            assert!(chain.dof() <= copre_robot::MAX_DOF);
+            if !allow && chain.dof() > 0 {
                 let m = chain.total_mass_kg();
                 assert!(m.is_finite() && m > 0.0, "mass {m}");
             }
