@@ -100,6 +100,11 @@ pub struct ArtifactConfig {
     /// existed (the shipped models among them), which still load.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub weights_sha256: Option<String>,
+    /// Whether `urdf_text` was accepted although it fails the physical checks
+    /// ([`copre_robot::ChainOptions::allow_nonphysical`]: `copre train --allow-nonphysical`),
+    /// so that the model's chain loads with the same options. Written only when true.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub allow_nonphysical_urdf: bool,
     /// The chain's base link (its frame is the world frame of f̂ for a fixed base).
     pub base_link: String,
     /// The chain's tip link.
@@ -153,6 +158,9 @@ struct RawConfig {
     /// SHA-256 of the weights file; absent in folders written before it existed.
     #[serde(default)]
     weights_sha256: Option<String>,
+    /// The URDF was accepted although it fails the physical checks; absent = false.
+    #[serde(default)]
+    allow_nonphysical_urdf: bool,
     /// The chain's base link (its frame is the world frame of f̂ for a fixed base).
     base_link: String,
     /// The chain's tip link.
@@ -189,6 +197,7 @@ impl TryFrom<RawConfig> for ArtifactConfig {
             urdf_text: r.urdf_text,
             urdf_sha256: r.urdf_sha256,
             weights_sha256: r.weights_sha256,
+            allow_nonphysical_urdf: r.allow_nonphysical_urdf,
             base_link: r.base_link,
             tip_link: r.tip_link,
             sample_period_secs: r.sample_period_secs,
@@ -292,6 +301,7 @@ impl ModelArtifact {
             // What `save` writes; it recomputes it from the predictor then, so this is only
             // what a config compares equal to after a save and load.
             weights_sha256: predictor.weights_bytes().ok().map(|b| sha256_hex_bytes(&b)),
+            allow_nonphysical_urdf: false,
             base_link: chain.base_link().to_owned(),
             tip_link: chain.tip_link().to_owned(),
             sample_period_secs,
@@ -415,6 +425,13 @@ impl ModelArtifact {
         config_chain(&self.config)
     }
 
+    /// The fewest samples in which the model can confirm a contact: its window of L + H
+    /// samples for the first score, then K − 1 more for the K-th consecutive one. A shorter
+    /// recording can only ever give "no contact", whatever it holds.
+    pub fn min_samples_to_confirm(&self) -> usize {
+        self.config.window.span() + self.config.confirm.k.max(1) - 1
+    }
+
     /// Checks that a recording (its joint names) fits the model.
     ///
     /// # Errors
@@ -448,7 +465,8 @@ impl ModelArtifact {
     }
 
     /// Saves the folder atomically: written under a temporary name (`config.json` last, with
-    /// the weights' SHA-256), then renamed to `dir`, replacing an earlier folder there. Refuses,
+    /// the weights' SHA-256), then renamed to `dir`, replacing an earlier folder there. The
+    /// staging folders of earlier saves to `dir` whose process died are removed first. Refuses,
     /// before writing anything, a config that [`ModelArtifact::load`] would refuse (a
     /// non-finite loss, σ or γ, an absurd size), so what is saved always loads back.
     ///
@@ -472,11 +490,14 @@ impl ModelArtifact {
             move |source| Error::Io { path, source }
         };
         std::fs::create_dir_all(parent).map_err(io(parent))?;
+        remove_stale_staging(parent, &name);
         let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
         if tmp.exists() {
             std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
         }
         std::fs::create_dir(&tmp).map_err(io(&tmp))?;
+        // Removed by an application's Ctrl-C handler until it is renamed into place.
+        let _staged = copre_robot::staging::Staged::new(&tmp);
         write_file_atomically(&tmp.join(WEIGHTS_FILE), &weights)?;
         write_config(&tmp.join(CONFIG_FILE), &config)?;
         let old = parent.join(format!(".{name}.old-{}", std::process::id()));
@@ -581,13 +602,53 @@ impl ModelArtifact {
     }
 }
 
+/// A staging folder untouched for this long belongs to a writer that died, where whether its
+/// process is alive cannot be told (see [`copre_robot::staging::process_is_gone`]), s.
+const STALE_STAGING_SECS: u64 = 600;
+
+/// Removes `.NAME.tmp-PID` and `.NAME.old-PID` folders in `parent` that a save of the model
+/// folder `NAME` left when its process died (killed, or the machine stopped): those of a
+/// process that is gone, or, where that cannot be told, untouched for
+/// [`STALE_STAGING_SECS`]. The folder being saved replaces whatever they held. Best effort.
+fn remove_stale_staging(parent: &Path, name: &str) {
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    let now = std::time::SystemTime::now();
+    for entry in entries.flatten() {
+        let file_name = entry.file_name();
+        let file_name = file_name.to_string_lossy();
+        let Some(rest) = file_name.strip_prefix(&format!(".{name}.")) else {
+            continue;
+        };
+        let pid = rest
+            .strip_prefix("tmp-")
+            .or_else(|| rest.strip_prefix("old-"))
+            .and_then(|p| p.parse::<u32>().ok());
+        let Some(pid) = pid else { continue };
+        if pid == std::process::id() || !entry.file_type().is_ok_and(|t| t.is_dir()) {
+            continue;
+        }
+        let old = entry
+            .metadata()
+            .and_then(|m| m.modified())
+            .ok()
+            .and_then(|t| now.duration_since(t).ok())
+            .is_some_and(|age| age.as_secs() >= STALE_STAGING_SECS);
+        if copre_robot::staging::process_is_gone(pid) || old {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
+}
+
 /// The chain of a config's URDF, checked against its joint names.
 fn config_chain(c: &ArtifactConfig) -> Result<Chain> {
-    let chain = Chain::from_urdf_str(
+    let chain = Chain::from_urdf_str_with(
         &c.urdf_text,
         "config.json urdf_text",
         Some(&c.base_link),
         Some(&c.tip_link),
+        copre_robot::ChainOptions::default().with_allow_nonphysical(c.allow_nonphysical_urdf),
     )?;
     if chain.joint_names() != c.joint_names {
         return Err(artifact_error(

@@ -3,9 +3,11 @@
 // clippy.toml allows unwrap inside #[test] functions only; the helpers here are test code too.
 #![allow(clippy::unwrap_used)]
 
+mod corpus;
 mod determinism;
 mod exclusion;
 mod files;
+mod fuzz_manifest;
 mod fuzz_model;
 mod hostile_model;
 mod inference;

@@ -4,9 +4,12 @@
 #![allow(clippy::unwrap_used)]
 
 mod common;
+mod corpus;
 mod dynamics_identities;
 mod energy;
+mod fuzz_mcap;
 mod fuzz_urdf;
+mod hostile_mcap;
 mod hostile_urdf;
 mod jacobian;
 mod model_tables;
