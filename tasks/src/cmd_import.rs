@@ -1,16 +1,18 @@
-//! `copre import csv`: any arm's CSV logs as a copre recording, described by a map file (TOML).
+//! `copre import csv`: any arm's CSV logs as a copre recording, described by a map file (TOML,
+//! [`crate::import_map`]).
 //!
 //! The map names the columns of q, q̇, τ and the optional commands (q_cmd, q̇_cmd, τ_ff), the
-//! time column or a fixed rate, the units, a sign and scale per joint, the delimiter and header,
-//! and an optional contact-label column, which is kept as ground truth on
+//! time column or a fixed rate, the units, each signal's sign, scale and offset per joint, the
+//! delimiter and header, and an optional contact-label column, which is kept as ground truth on
 //! `/ground_truth/contact_label` (the channel the simulator writes), so label-based metrics work
 //! on imported logs. See README.md "Importing logs of any arm" and `examples/import/`.
 //!
-//! Conversions, per joint j and signal x: `x = sign_j · scale_j · unit(raw)`, `unit` being
-//! deg → rad (positions) or deg/s → rad/s (velocities); torques are N·m. Times are shifted so
-//! that the first row is at 0 s. Every bad value is an error naming the file, the row (1-based
-//! line of the file) and the column (exit 2); the output is written atomically, so a failed
-//! import leaves nothing (and an earlier file of that name untouched).
+//! Times are shifted so that the first row is at 0 s; they must increase strictly (at the
+//! recording's nanosecond resolution) within a file and from one file to the next (files are
+//! concatenated in the order given). Every row has as many cells as the header (or, without a
+//! header, as the first row). Every bad value is an error naming the file, the file's own line
+//! number, the column, the value and what was expected (exit 2); the output is written
+//! atomically, so a failed import leaves nothing (and an earlier file of that name untouched).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -21,9 +23,13 @@ use clap::{Args, Subcommand};
 use copre_robot::Chain;
 use copre_robot::recording::{RecordingMeta, RecordingWriter};
 use copre_robot::{JointCommand, JointState};
-use serde::Deserialize;
 
+use crate::import_map::{ColumnRef, ImportMap, Signal, TimeSource};
 use crate::usage;
+
+/// Longest time a log may span after its first row, s (about 31 years): anything longer is a
+/// wrong time unit, and would not fit the recording's nanosecond stamps.
+const MAX_SPAN_SECS: f64 = 1e9;
 
 /// Subcommands of `copre import`.
 #[derive(Debug, Subcommand)]
@@ -56,321 +62,6 @@ pub fn run(cmd: ImportCommand) -> anyhow::Result<ExitCode> {
     }
 }
 
-/// A column: its header name, or its zero-based index.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(untagged)]
-pub enum ColumnRef {
-    /// A header name.
-    Name(String),
-    /// A zero-based index.
-    Index(usize),
-}
-
-impl std::fmt::Display for ColumnRef {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::Name(n) => write!(f, "`{n}`"),
-            Self::Index(i) => write!(f, "#{i}"),
-        }
-    }
-}
-
-/// `[csv]`: the file's shape.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CsvSection {
-    /// One character; `"\t"` for tabs.
-    #[serde(default = "default_delimiter")]
-    delimiter: String,
-    /// Whether the first row names the columns.
-    #[serde(default = "default_true")]
-    header: bool,
-}
-
-fn default_delimiter() -> String {
-    ",".into()
-}
-
-fn default_true() -> bool {
-    true
-}
-
-/// `[time]`: a column or a fixed rate.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct TimeSection {
-    column: Option<ColumnRef>,
-    /// `s` (default), `ms`, `us` or `ns`.
-    unit: Option<String>,
-    rate_hz: Option<f64>,
-}
-
-/// `[units]`.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct UnitsSection {
-    #[serde(default = "default_rad")]
-    position: String,
-    #[serde(default = "default_rad_s")]
-    velocity: String,
-}
-
-fn default_rad() -> String {
-    "rad".into()
-}
-
-fn default_rad_s() -> String {
-    "rad/s".into()
-}
-
-/// `[columns]`.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ColumnsSection {
-    q: Vec<ColumnRef>,
-    qd: Vec<ColumnRef>,
-    tau: Vec<ColumnRef>,
-    q_cmd: Option<Vec<ColumnRef>>,
-    qd_cmd: Option<Vec<ColumnRef>>,
-    tau_ff: Option<Vec<ColumnRef>>,
-    contact: Option<ColumnRef>,
-}
-
-/// `[joints]`: per-joint sign and scale.
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct JointsSection {
-    sign: Option<Vec<f64>>,
-    scale: Option<Vec<f64>>,
-}
-
-/// `[gains]`: constant command gains, if known.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct GainsSection {
-    kp: Vec<f64>,
-    kd: Vec<f64>,
-}
-
-/// The map file.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct MapFile {
-    robot: Option<String>,
-    base: Option<String>,
-    tip: Option<String>,
-    csv: Option<CsvSection>,
-    time: TimeSection,
-    units: Option<UnitsSection>,
-    columns: ColumnsSection,
-    joints: Option<JointsSection>,
-    gains: Option<GainsSection>,
-}
-
-/// How a time column is read.
-#[derive(Clone, Debug, PartialEq)]
-enum TimeSource {
-    Column {
-        column: ColumnRef,
-        secs_per_unit: f64,
-    },
-    Rate {
-        hz: f64,
-    },
-}
-
-/// A validated map.
-#[derive(Clone, Debug)]
-struct ImportMap {
-    robot: Option<String>,
-    base: Option<String>,
-    tip: Option<String>,
-    delimiter: u8,
-    header: bool,
-    time: TimeSource,
-    q_scale: f64,
-    qd_scale: f64,
-    q: Vec<ColumnRef>,
-    qd: Vec<ColumnRef>,
-    tau: Vec<ColumnRef>,
-    q_cmd: Option<Vec<ColumnRef>>,
-    qd_cmd: Option<Vec<ColumnRef>>,
-    tau_ff: Option<Vec<ColumnRef>>,
-    contact: Option<ColumnRef>,
-    sign: Option<Vec<f64>>,
-    scale: Option<Vec<f64>>,
-    gains: Option<GainsSection>,
-}
-
-fn map_error(path: &Path, field: &str, message: impl std::fmt::Display) -> anyhow::Error {
-    usage(anyhow!("{}: `{field}`: {message}", path.display()))
-}
-
-impl ImportMap {
-    fn read(path: &Path) -> anyhow::Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading the map {}", path.display()))
-            .map_err(usage)?;
-        let m: MapFile = toml::from_str(&text)
-            .map_err(|e| usage(anyhow!("{}: not a valid import map: {e}", path.display())))?;
-        let csv = m.csv.unwrap_or(CsvSection {
-            delimiter: default_delimiter(),
-            header: true,
-        });
-        let delimiter = match csv.delimiter.as_str() {
-            "\\t" | "\t" | "tab" => b'\t',
-            d if d.len() == 1 && d.is_ascii() => d.as_bytes()[0],
-            d => {
-                return Err(map_error(
-                    path,
-                    "csv.delimiter",
-                    format!("{d:?} is not one ASCII character"),
-                ));
-            }
-        };
-        let time = match (m.time.column, m.time.rate_hz) {
-            (Some(column), None) => {
-                let unit = m.time.unit.as_deref().unwrap_or("s");
-                let secs_per_unit = match unit {
-                    "s" => 1.0,
-                    "ms" => 1e-3,
-                    "us" => 1e-6,
-                    "ns" => 1e-9,
-                    u => {
-                        return Err(map_error(
-                            path,
-                            "time.unit",
-                            format!("{u:?}: expected s, ms, us or ns"),
-                        ));
-                    }
-                };
-                TimeSource::Column {
-                    column,
-                    secs_per_unit,
-                }
-            }
-            (None, Some(hz)) if hz.is_finite() && hz > 0.0 => TimeSource::Rate { hz },
-            (None, Some(hz)) => {
-                return Err(map_error(
-                    path,
-                    "time.rate_hz",
-                    format!("{hz} is not a positive rate"),
-                ));
-            }
-            _ => {
-                return Err(map_error(
-                    path,
-                    "time",
-                    "give exactly one of `column` (with an optional `unit`) and `rate_hz`",
-                ));
-            }
-        };
-        let units = m.units.unwrap_or(UnitsSection {
-            position: default_rad(),
-            velocity: default_rad_s(),
-        });
-        let q_scale = match units.position.as_str() {
-            "rad" => 1.0,
-            "deg" => std::f64::consts::PI / 180.0,
-            u => {
-                return Err(map_error(
-                    path,
-                    "units.position",
-                    format!("{u:?}: expected rad or deg"),
-                ));
-            }
-        };
-        let qd_scale = match units.velocity.as_str() {
-            "rad/s" => 1.0,
-            "deg/s" => std::f64::consts::PI / 180.0,
-            u => {
-                return Err(map_error(
-                    path,
-                    "units.velocity",
-                    format!("{u:?}: expected rad/s or deg/s"),
-                ));
-            }
-        };
-        let joints = m.joints.unwrap_or_default();
-        Ok(Self {
-            robot: m.robot,
-            base: m.base,
-            tip: m.tip,
-            delimiter,
-            header: csv.header,
-            time,
-            q_scale,
-            qd_scale,
-            q: m.columns.q,
-            qd: m.columns.qd,
-            tau: m.columns.tau,
-            q_cmd: m.columns.q_cmd,
-            qd_cmd: m.columns.qd_cmd,
-            tau_ff: m.columns.tau_ff,
-            contact: m.columns.contact,
-            sign: joints.sign,
-            scale: joints.scale,
-            gains: m.gains,
-        })
-    }
-
-    /// Checks every per-joint list against the arm's joint count.
-    fn check_joints(&self, path: &Path, n: usize) -> anyhow::Result<()> {
-        let lists: [(&str, Option<usize>); 6] = [
-            ("columns.q", Some(self.q.len())),
-            ("columns.qd", Some(self.qd.len())),
-            ("columns.tau", Some(self.tau.len())),
-            ("columns.q_cmd", self.q_cmd.as_ref().map(Vec::len)),
-            ("columns.qd_cmd", self.qd_cmd.as_ref().map(Vec::len)),
-            ("columns.tau_ff", self.tau_ff.as_ref().map(Vec::len)),
-        ];
-        let more: [(&str, Option<usize>); 4] = [
-            ("joints.sign", self.sign.as_ref().map(Vec::len)),
-            ("joints.scale", self.scale.as_ref().map(Vec::len)),
-            ("gains.kp", self.gains.as_ref().map(|g| g.kp.len())),
-            ("gains.kd", self.gains.as_ref().map(|g| g.kd.len())),
-        ];
-        for (field, len) in lists.into_iter().chain(more) {
-            if let Some(len) = len
-                && len != n
-            {
-                return Err(map_error(
-                    path,
-                    field,
-                    format!("has {len} entries; the arm has {n} joints"),
-                ));
-            }
-        }
-        for (field, v) in [("joints.sign", &self.sign), ("joints.scale", &self.scale)] {
-            if let Some(bad) = v.iter().flatten().find(|x| !x.is_finite() || **x == 0.0) {
-                return Err(map_error(
-                    path,
-                    field,
-                    format!("{bad} is not a finite non-zero number"),
-                ));
-            }
-        }
-        if let Some(g) = &self.gains
-            && let Some(bad) =
-                g.kp.iter()
-                    .chain(&g.kd)
-                    .find(|x| !x.is_finite() || **x < 0.0)
-        {
-            return Err(map_error(
-                path,
-                "gains",
-                format!("{bad} is not a finite gain ≥ 0"),
-            ));
-        }
-        Ok(())
-    }
-
-    fn joint_factor(&self, j: usize) -> f64 {
-        self.sign.as_ref().map_or(1.0, |s| s[j].signum())
-            * self.scale.as_ref().map_or(1.0, |s| s[j])
-    }
-}
-
 /// The column indices of one file's header.
 struct Resolved {
     time: Option<usize>,
@@ -392,7 +83,7 @@ fn resolve(
         (ColumnRef::Index(i), _) => Ok(*i),
         (ColumnRef::Name(n), Some(h)) => h.iter().position(|x| x.trim() == n).ok_or_else(|| {
             usage(anyhow!(
-                "{}: row 1: no column named `{n}` (columns: {})",
+                "{}, line 1: no column named `{n}` (columns: {})",
                 file.display(),
                 h.iter().collect::<Vec<_>>().join(", ")
             ))
@@ -435,14 +126,31 @@ fn resolve_all(
 }
 
 /// One imported row.
-struct Row {
-    t_secs: f64,
-    state: JointState,
+pub(crate) struct Row {
+    /// Time, s, as read (not yet shifted to start at 0).
+    pub t_secs: f64,
+    /// The mapped state (its `t_secs` is `t_secs`).
+    pub state: JointState,
     command: Option<[Vec<f64>; 3]>,
-    contact: Option<bool>,
+    /// The contact label, if the map names one.
+    pub contact: Option<bool>,
 }
 
-/// Reads one cell as a finite number, naming file, row and column on failure.
+/// Where the previous row came from, for the time checks.
+struct Previous {
+    file: PathBuf,
+    line: u64,
+    t_secs: f64,
+}
+
+/// A column's name for messages: `` `q2` (#2) `` or `#2`.
+fn column_name(header: Option<&csv::StringRecord>, col: usize) -> String {
+    header
+        .and_then(|h| h.get(col))
+        .map_or_else(|| format!("#{col}"), |n| format!("`{}` (#{col})", n.trim()))
+}
+
+/// Reads one cell as a finite number, naming file, line and column on failure.
 fn cell(
     file: &Path,
     line: u64,
@@ -450,33 +158,38 @@ fn cell(
     header: Option<&csv::StringRecord>,
     col: usize,
 ) -> anyhow::Result<f64> {
-    let name = header
-        .and_then(|h| h.get(col))
-        .map_or_else(|| format!("#{col}"), |n| format!("`{}` (#{col})", n.trim()));
+    let name = column_name(header, col);
     let text = rec.get(col).ok_or_else(|| {
         usage(anyhow!(
-            "{}: row {line}, column {name}: missing (the row has {} columns)",
+            "{}, line {line}, column {name}: missing (the row has {} cells)",
             file.display(),
             rec.len()
         ))
     })?;
     let v: f64 = text.trim().parse().map_err(|_| {
         usage(anyhow!(
-            "{}: row {line}, column {name}: {:?} is not a number",
+            "{}, line {line}, column {name}: {text:?}: expected a number",
             file.display(),
-            text
         ))
     })?;
     if !v.is_finite() {
         return Err(usage(anyhow!(
-            "{}: row {line}, column {name}: {text:?} is not finite",
+            "{}, line {line}, column {name}: {text:?}: expected a finite number",
             file.display()
         )));
     }
     Ok(v)
 }
 
-fn read_file(path: &Path, m: &ImportMap, out: &mut Vec<Row>) -> anyhow::Result<()> {
+/// Reads `path`'s rows into `out`. `prev` is the last row read before (of an earlier file):
+/// times must go on increasing from it; `t0` is the first row's time of the first file.
+fn read_file(
+    path: &Path,
+    m: &ImportMap,
+    n: usize,
+    out: &mut Vec<Row>,
+    prev: &mut Option<Previous>,
+) -> anyhow::Result<()> {
     let mut reader = csv::ReaderBuilder::new()
         .delimiter(m.delimiter)
         .has_headers(m.header)
@@ -488,7 +201,7 @@ fn read_file(path: &Path, m: &ImportMap, out: &mut Vec<Row>) -> anyhow::Result<(
         Some(
             reader
                 .headers()
-                .map_err(|e| usage(anyhow!("{}: row 1: {e}", path.display())))?
+                .map_err(|e| usage(anyhow!("{}, line 1: {e}", path.display())))?
                 .clone(),
         )
     } else {
@@ -496,48 +209,89 @@ fn read_file(path: &Path, m: &ImportMap, out: &mut Vec<Row>) -> anyhow::Result<(
     };
     let h = header.as_ref();
     let cols = resolve_all(path, h, m)?;
-    let n = cols.q.len();
+    let transforms = Signal::ALL.map(|s| (m.transform(s, n), m.unit(s)));
+    // The number of cells every row must have: the header's, or the first row's.
+    let mut width: Option<(usize, String)> = h.map(|h| (h.len(), "the header (line 1)".into()));
     for (k, rec) in reader.records().enumerate() {
         let rec = rec.map_err(|e| usage(anyhow!("{}: {e}", path.display())))?;
         let line = rec.position().map_or(k as u64 + 1, |p| p.line());
         if rec.iter().all(|c| c.trim().is_empty()) {
             continue;
         }
+        match &width {
+            Some((w, what)) if rec.len() != *w => {
+                return Err(usage(anyhow!(
+                    "{}, line {line}: {} cells: expected {w}, as in {what}{}",
+                    path.display(),
+                    rec.len(),
+                    if rec.len() > *w {
+                        " (an extra cell would shift every later column)"
+                    } else {
+                        ""
+                    }
+                )));
+            }
+            Some(_) => {}
+            None => width = Some((rec.len(), format!("the first row (line {line})"))),
+        }
         let get = |col: usize| cell(path, line, &rec, h, col);
         let t_secs = match (&m.time, cols.time) {
-            (TimeSource::Column { secs_per_unit, .. }, Some(c)) => get(c)? * secs_per_unit,
+            (TimeSource::Column { secs_per_unit, .. }, Some(c)) => {
+                let t = get(c)? * secs_per_unit;
+                check_time(path, line, &column_name(h, c), t, out, prev.as_ref())?;
+                t
+            }
             (TimeSource::Rate { hz }, _) => out.len() as f64 / hz,
             _ => unreachable!("a time column is resolved whenever the map names one"),
         };
-        let joint = |cols: &[usize], unit: f64| -> anyhow::Result<Vec<f64>> {
+        // One signal of every joint through its unit and transform, checked finite.
+        let joint = |cols: &[usize], s: Signal, with_offset: bool| -> anyhow::Result<Vec<f64>> {
+            let (t, unit) = &transforms[s as usize];
             (0..n)
-                .map(|j| Ok(get(cols[j])? * unit * m.joint_factor(j)))
+                .map(|j| {
+                    let raw = get(cols[j])?;
+                    let off = if with_offset { t.offset[j] } else { 0.0 };
+                    let v = t.sign[j] * t.scale[j] * unit * raw + off;
+                    if v.is_finite() {
+                        Ok(v)
+                    } else {
+                        Err(usage(anyhow!(
+                            "{}, line {line}, column {}: {raw} becomes {v} after the unit, \
+                             sign, scale and offset of `{}` joint {}; expected a finite value",
+                            path.display(),
+                            column_name(h, cols[j]),
+                            s.key(),
+                            j + 1
+                        )))
+                    }
+                })
                 .collect()
         };
         let state = JointState {
             t_secs,
-            q_rad: joint(&cols.q, m.q_scale)?,
-            qd_rad_s: joint(&cols.qd, m.qd_scale)?,
-            tau_nm: joint(&cols.tau, 1.0)?,
+            q_rad: joint(&cols.q, Signal::Q, true)?,
+            qd_rad_s: joint(&cols.qd, Signal::Qd, true)?,
+            tau_nm: joint(&cols.tau, Signal::Tau, true)?,
         };
         let any_cmd = cols.q_cmd.is_some() || cols.qd_cmd.is_some() || cols.tau_ff.is_some();
-        let opt = |c: &Option<Vec<usize>>, unit: f64| -> anyhow::Result<Vec<f64>> {
+        let opt = |c: &Option<Vec<usize>>, s: Signal| -> anyhow::Result<Vec<f64>> {
             match c {
-                Some(c) => joint(c, unit),
+                Some(c) => joint(c, s, false),
                 None => Ok(vec![0.0; n]),
             }
         };
         // An absent q̇_cmd or τ_ff is 0 (a position-streaming logger); an absent q_cmd is the
         // measured position (the best a log without it allows: no tracking error, and the
-        // position follows contact), never 0 rad.
+        // position follows contact), never 0 rad. A joint's zero offset holds for its command;
+        // velocity and torque offsets are biases of the readings only.
         let command = if any_cmd {
             Some([
                 match &cols.q_cmd {
-                    Some(c) => joint(c, m.q_scale)?,
+                    Some(c) => joint(c, Signal::Q, true)?,
                     None => state.q_rad.clone(),
                 },
-                opt(&cols.qd_cmd, m.qd_scale)?,
-                opt(&cols.tau_ff, 1.0)?,
+                opt(&cols.qd_cmd, Signal::Qd)?,
+                opt(&cols.tau_ff, Signal::Tau)?,
             ])
         } else {
             None
@@ -549,15 +303,19 @@ fn read_file(path: &Path, m: &ImportMap, out: &mut Vec<Row>) -> anyhow::Result<(
                 if v == 0.0 || v == 1.0 {
                     Some(v == 1.0)
                 } else {
-                    let name = h.and_then(|h| h.get(c)).unwrap_or("");
                     return Err(usage(anyhow!(
-                        "{}: row {line}, column `{}` (#{c}): contact label {v} is not 0 or 1",
+                        "{}, line {line}, column {}: contact label {v}: expected 0 or 1",
                         path.display(),
-                        name.trim()
+                        column_name(h, c)
                     )));
                 }
             }
         };
+        *prev = Some(Previous {
+            file: path.to_path_buf(),
+            line,
+            t_secs,
+        });
         out.push(Row {
             t_secs,
             state,
@@ -568,23 +326,68 @@ fn read_file(path: &Path, m: &ImportMap, out: &mut Vec<Row>) -> anyhow::Result<(
     Ok(())
 }
 
-/// `copre import csv`.
-pub fn import_csv(a: &CsvArgs) -> anyhow::Result<ExitCode> {
-    let map = ImportMap::read(&a.map)?;
-    let chain =
-        Chain::from_urdf_file(&a.urdf, map.base.as_deref(), map.tip.as_deref()).map_err(usage)?;
-    let urdf_text = std::fs::read_to_string(&a.urdf)
-        .with_context(|| format!("reading {}", a.urdf.display()))
-        .map_err(usage)?;
-    map.check_joints(&a.map, chain.dof())?;
+/// Refuses a time that does not come strictly after the previous row's (at nanosecond
+/// resolution), or that lies more than [`MAX_SPAN_SECS`] after the first row.
+fn check_time(
+    path: &Path,
+    line: u64,
+    column: &str,
+    t: f64,
+    out: &[Row],
+    prev: Option<&Previous>,
+) -> anyhow::Result<()> {
+    let here = format!("{}, line {line}, column {column}", path.display());
+    if let Some(first) = out.first()
+        && (t - first.t_secs).abs() > MAX_SPAN_SECS
+    {
+        return Err(usage(anyhow!(
+            "{here}: time {t} s is {:.3e} s from the first row's {} s; expected a log shorter \
+             than {MAX_SPAN_SECS:e} s (is the time unit right?)",
+            t - first.t_secs,
+            first.t_secs
+        )));
+    }
+    let Some(p) = prev else { return Ok(()) };
+    let ns = |x: f64| (x * 1e9).round();
+    if ns(t) > ns(p.t_secs) {
+        return Ok(());
+    }
+    let what = if ns(t) == ns(p.t_secs) {
+        "repeats"
+    } else {
+        "goes back from"
+    };
+    let other = if p.file == path {
+        format!("the previous row's {} s (line {})", p.t_secs, p.line)
+    } else {
+        format!(
+            "the last time of the previous file, {} s ({}, line {}); each file must go on \
+             from where the one before it ends",
+            p.t_secs,
+            p.file.display(),
+            p.line
+        )
+    };
+    Err(usage(anyhow!(
+        "{here}: time {t} s {what} {other}; expected strictly increasing times"
+    )))
+}
+
+/// Reads every input through the map (the map checked against `chain`): the rows in order.
+pub(crate) fn read_inputs(
+    map: &ImportMap,
+    inputs: &[PathBuf],
+    n: usize,
+) -> anyhow::Result<Vec<Row>> {
     let mut rows = Vec::new();
-    for input in &a.inputs {
-        read_file(input, &map, &mut rows)?;
+    let mut prev = None;
+    for input in inputs {
+        read_file(input, map, n, &mut rows, &mut prev)?;
     }
     if rows.len() < 2 {
         return Err(usage(anyhow!(
             "{}: {} data row(s); a recording needs at least two",
-            a.inputs
+            inputs
                 .iter()
                 .map(|p| p.display().to_string())
                 .collect::<Vec<_>>()
@@ -592,23 +395,38 @@ pub fn import_csv(a: &CsvArgs) -> anyhow::Result<ExitCode> {
             rows.len()
         )));
     }
+    Ok(rows)
+}
+
+/// `copre import csv`.
+pub fn import_csv(a: &CsvArgs) -> anyhow::Result<ExitCode> {
+    let mut map = ImportMap::read(&a.map)?;
+    let chain =
+        Chain::from_urdf_file(&a.urdf, map.base.as_deref(), map.tip.as_deref()).map_err(usage)?;
+    let urdf_text = std::fs::read_to_string(&a.urdf)
+        .with_context(|| format!("reading {}", a.urdf.display()))
+        .map_err(usage)?;
+    map.check_joints(&a.map, chain.dof())?;
+    let rows = read_inputs(&map, &a.inputs, chain.dof())?;
+    let out = &a.out;
+    write_recording(a, &map, &chain, &urdf_text, &rows, out)
+}
+
+fn write_recording(
+    a: &CsvArgs,
+    map: &ImportMap,
+    chain: &Chain,
+    urdf_text: &str,
+    rows: &[Row],
+    out: &Path,
+) -> anyhow::Result<ExitCode> {
     let t0 = rows[0].t_secs;
-    let mut dts: Vec<f64> = rows
-        .windows(2)
-        .map(|w| w[1].t_secs - w[0].t_secs)
-        .filter(|d| *d > 0.0)
-        .collect();
+    let mut dts: Vec<f64> = rows.windows(2).map(|w| w[1].t_secs - w[0].t_secs).collect();
     dts.sort_by(f64::total_cmp);
     let period = match map.time {
         TimeSource::Rate { hz } => 1.0 / hz,
-        TimeSource::Column { .. } => match dts.get(dts.len() / 2) {
-            Some(&p) => p,
-            None => {
-                return Err(usage(anyhow!(
-                    "the time column never increases; the sample period is unknown"
-                )));
-            }
-        },
+        // Times increase strictly (checked on reading), so the median is > 0.
+        TimeSource::Column { .. } => dts[dts.len() / 2],
     };
     let robot = map.robot.clone().unwrap_or_else(|| {
         a.urdf
@@ -632,17 +450,10 @@ pub fn import_csv(a: &CsvArgs) -> anyhow::Result<ExitCode> {
         producer: format!("copre import csv {}", env!("CARGO_PKG_VERSION")),
         extra,
     };
-    let mut w = RecordingWriter::create(&a.out, &meta, Some(&urdf_text)).map_err(usage)?;
+    let mut w = RecordingWriter::create(out, &meta, Some(urdf_text)).map_err(usage)?;
     let mut labels = 0usize;
-    for (i, row) in rows.iter().enumerate() {
+    for row in rows {
         let t = row.t_secs - t0;
-        if t < 0.0 {
-            return Err(usage(anyhow!(
-                "row {} of the input goes {:.6} s back before the first row's time",
-                i + 1,
-                -t
-            )));
-        }
         if let Some([q, qd, tau]) = &row.command {
             match &map.gains {
                 Some(g) => w.write_command(
@@ -668,7 +479,7 @@ pub fn import_csv(a: &CsvArgs) -> anyhow::Result<ExitCode> {
         }
     }
     w.finish()
-        .with_context(|| format!("writing {}", a.out.display()))?;
+        .with_context(|| format!("writing {}", out.display()))?;
     println!(
         "imported {} rows of {} joints ({} file(s), period {:.6} s{}) into {}",
         rows.len(),
@@ -680,56 +491,7 @@ pub fn import_csv(a: &CsvArgs) -> anyhow::Result<ExitCode> {
         } else {
             String::new()
         },
-        a.out.display()
+        out.display()
     );
     Ok(ExitCode::SUCCESS)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-        let p = dir.join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-
-    #[test]
-    fn map_errors_name_the_field() {
-        let dir = tempfile::tempdir().unwrap();
-        let base = "[time]\nrate_hz = 100\n[columns]\nq = [0]\nqd = [1]\ntau = [2]\n";
-        let ok = write(dir.path(), "ok.toml", base);
-        let m = ImportMap::read(&ok).unwrap();
-        assert_eq!(m.time, TimeSource::Rate { hz: 100.0 });
-        let e = m.check_joints(&ok, 6).unwrap_err().to_string();
-        assert!(
-            e.contains("`columns.q`") && e.contains("1 entries; the arm has 6"),
-            "{e}"
-        );
-        let both = write(
-            dir.path(),
-            "both.toml",
-            &base.replace("rate_hz = 100", "rate_hz = 100\ncolumn = \"t\""),
-        );
-        let e = ImportMap::read(&both).unwrap_err().to_string();
-        assert!(e.contains("both.toml") && e.contains("`time`"), "{e}");
-        let deg = write(
-            dir.path(),
-            "u.toml",
-            &format!("{base}[units]\nposition = \"grad\"\n"),
-        );
-        let e = ImportMap::read(&deg).unwrap_err().to_string();
-        assert!(
-            e.contains("`units.position`") && e.contains("rad or deg"),
-            "{e}"
-        );
-        let typo = write(
-            dir.path(),
-            "t.toml",
-            &format!("{base}[joints]\nsigns = [1]\n"),
-        );
-        let e = ImportMap::read(&typo).unwrap_err().to_string();
-        assert!(e.contains("t.toml") && e.contains("signs"), "{e}");
-    }
 }

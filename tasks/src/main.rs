@@ -11,6 +11,7 @@ mod cmd_import;
 mod cmd_log;
 mod cmd_model;
 mod cmd_sim;
+mod import_map;
 mod logs_bench;
 mod report;
 

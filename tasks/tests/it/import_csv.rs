@@ -1,6 +1,6 @@
 //! `copre import csv`: the shipped example imports with its units and signs applied and its
-//! contact labels kept as ground truth; bad maps and rows are refused naming the file, the row
-//! and the column (exit 2, nothing written); `copre train` takes imported files.
+//! contact labels kept as ground truth; bad maps and rows are refused naming the file, the
+//! file's line and the column (exit 2, nothing written); `copre train` takes imported files.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -130,7 +130,7 @@ fn bad_rows_and_maps_name_file_row_and_column() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     let t = text(&o);
     assert!(
-        t.contains("bad.csv") && t.contains("row 3") && t.contains("column `q2` (#2)"),
+        t.contains("bad.csv") && t.contains("line 3") && t.contains("column `q2` (#2)"),
         "{t}"
     );
     assert!(!out.exists(), "a failed import leaves no file");
@@ -148,7 +148,7 @@ fn bad_rows_and_maps_name_file_row_and_column() {
     assert_eq!(o.status.code(), Some(2));
     let t = text(&o);
     assert!(
-        t.contains("row 6") && t.contains("`in_contact`") && t.contains("not 0 or 1"),
+        t.contains("line 6") && t.contains("`in_contact`") && t.contains("expected 0 or 1"),
         "{t}"
     );
 
@@ -273,4 +273,229 @@ fn train_accepts_imported_logs() {
     ]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("model written"), "{}", text(&o));
+}
+
+/// The example with line `line` (1-based, the header is line 1) replaced by `f(cells)`.
+fn example_with(line: usize, f: impl Fn(&mut Vec<String>)) -> String {
+    let example =
+        std::fs::read_to_string(root().join("examples/import/arm_log.csv")).expect("test set-up");
+    let mut lines: Vec<String> = example.lines().map(str::to_string).collect();
+    let mut cells: Vec<String> = lines[line - 1].split(',').map(str::to_string).collect();
+    f(&mut cells);
+    lines[line - 1] = cells.join(",");
+    lines.join("\n") + "\n"
+}
+
+/// Imports `csv_text` (as `name`) with the example's map edited by `map_edit`; expects exit 2
+/// with every one of `want` in the message and the output file named nowhere.
+fn refused(name: &str, csv_text: &str, map_edit: impl Fn(String) -> String, want: &[&str]) {
+    let dir = tempfile::tempdir().expect("test set-up");
+    let csv = dir.path().join(name);
+    std::fs::write(&csv, csv_text).expect("test set-up");
+    let map =
+        std::fs::read_to_string(root().join("examples/import/arm_map.toml")).expect("test set-up");
+    let map_path = dir.path().join("map.toml");
+    std::fs::write(&map_path, map_edit(map)).expect("test set-up");
+    let out = dir.path().join("written.mcap");
+    let o = import(
+        map_path.to_str().expect("test set-up"),
+        &[csv.to_str().expect("test set-up")],
+        &out,
+    );
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    for w in want {
+        assert!(t.contains(w), "missing {w:?} in: {t}");
+    }
+    assert!(!t.contains("written.mcap"), "names the output: {t}");
+    assert!(!out.exists(), "a refused import leaves no file");
+}
+
+/// Issue 15: a row with one cell more than the header was read with `flexible` on, so the
+/// later columns shifted silently (the label column then read the extra cell).
+#[test]
+fn row_with_an_extra_cell_is_refused() {
+    let csv = example_with(5, |c| c.insert(3, "0".into()));
+    refused(
+        "extra.csv",
+        &csv,
+        |m| m,
+        &[
+            "extra.csv, line 5",
+            "33 cells: expected 32",
+            "the header (line 1)",
+        ],
+    );
+}
+
+/// Issue 15: sign and scale were applied after the finiteness check, so a huge scale turned a
+/// torque into inf and the import wrote it.
+#[test]
+fn value_that_becomes_infinite_after_the_scale_is_refused() {
+    refused(
+        "inf.csv",
+        &example_with(2, |_| {}),
+        |m| {
+            m.replace(
+                "scale = [1, 1, 1, 1, 1, 1]",
+                "scale = [1, 1, 1e308, 1, 1, 1]",
+            )
+        },
+        &[
+            "inf.csv, line 2, column `tau3` (#15)",
+            "inf after the unit, sign, scale and offset of `tau` joint 3",
+            "expected a finite value",
+        ],
+    );
+}
+
+/// Issue 15: a row repeating the previous row's time was imported (two samples at one time).
+#[test]
+fn duplicate_time_stamp_is_refused() {
+    let csv = example_with(6, |c| c[0] = "96".into());
+    refused(
+        "dup.csv",
+        &csv,
+        |m| m,
+        &[
+            "dup.csv, line 6, column `time_ms` (#0)",
+            "time 0.096 s repeats the previous row's 0.096 s (line 5)",
+            "expected strictly increasing times",
+        ],
+    );
+}
+
+/// Issue 15: time going backwards was refused only when it went before the first row, and then
+/// as "row 7 of the input" where the file's line is 8 (the index of the data row, counted from
+/// 1); the message now gives the file and its own line.
+#[test]
+fn time_going_back_names_the_file_and_its_line() {
+    let csv = example_with(8, |c| c[0] = "100".into());
+    refused(
+        "back.csv",
+        &csv,
+        |m| m,
+        &[
+            "back.csv, line 8, column `time_ms` (#0)",
+            "time 0.1 s goes back from the previous row's 0.16 s (line 7)",
+        ],
+    );
+}
+
+/// Issue 15: a second file whose times restart at 0 was appended, its samples stamped before
+/// the first file's end.
+#[test]
+fn second_file_restarting_at_zero_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let second = dir.path().join("second.csv");
+    std::fs::copy(root().join("examples/import/arm_log.csv"), &second).unwrap();
+    let out = dir.path().join("written.mcap");
+    let o = import(
+        "examples/import/arm_map.toml",
+        &["examples/import/arm_log.csv", second.to_str().unwrap()],
+        &out,
+    );
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(
+        t.contains(
+            "second.csv, line 2, column `time_ms` (#0): time 0 s goes back from the last \
+                    time of the previous file, 0.352 s (examples/import/arm_log.csv, line 13)"
+        ),
+        "{t}"
+    );
+    assert!(!out.exists());
+}
+
+/// Issue 15: `rate_hz = 1e300` stamped every sample at the same nanosecond, `1e-300` gave
+/// periods past any clock; both were accepted.
+#[test]
+fn absurd_fixed_rates_are_refused() {
+    for rate in ["1e300", "1e-300"] {
+        refused(
+            "rate.csv",
+            &example_with(2, |_| {}),
+            |m| {
+                m.replace("column = \"time_ms\"", &format!("rate_hz = {rate}"))
+                    .replace("unit = \"ms\"", "")
+            },
+            &[
+                "map.toml: `time.rate_hz`",
+                "expected a rate from 0.1 to 100000 Hz",
+            ],
+        );
+    }
+}
+
+/// Issue 15: a sign of 0.5 was read as its signum, +1.
+#[test]
+fn fractional_sign_is_refused() {
+    refused(
+        "sign.csv",
+        &example_with(2, |_| {}),
+        |m| m.replace("sign = [1, 1, -1, 1, 1, 1]", "sign = [1, 1, -1, 1, 0.5, 1]"),
+        &["map.toml: `joints.sign`: joint 5: 0.5: expected 1 or -1"],
+    );
+}
+
+/// Issue 16: a driver whose torque counts the other way round from its position on one joint
+/// could not be mapped (`[joints] sign` flips q, q̇ and τ together). `[signals.*]` give each
+/// signal its own sign, scale and offset; a list that contradicts `[joints]` is refused.
+#[test]
+fn signal_tables_map_each_signal_on_its_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = std::fs::read_to_string(root().join("examples/import/arm_map.toml")).unwrap();
+    let per_signal = map.replace(
+        "[joints]\n",
+        "[signals.q]\nsign = [1, 1, -1, 1, 1, 1]\n[signals.qd]\nsign = [1, 1, -1, 1, 1, 1]\n\
+         [signals.tau]\nsign = [1, 1, 1, 1, 1, 1]\nscale = [1, 2, 1, 1, 1, 1]\n\
+         offset = [0, 0.5, 0, 0, 0, 0]\n[unused_joints]\n",
+    );
+    // `[unused_joints]` would be refused: drop the `[joints]` table and its two lists.
+    let per_signal: String = per_signal
+        .split("[unused_joints]\n")
+        .next()
+        .unwrap()
+        .to_owned()
+        + "\n";
+    let map_path = dir.path().join("signals.toml");
+    std::fs::write(&map_path, &per_signal).unwrap();
+    let out = dir.path().join("signals.mcap");
+    let o = import(
+        map_path.to_str().unwrap(),
+        &["examples/import/arm_log.csv"],
+        &out,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let rec = read_recording(&out).unwrap();
+    let deg = std::f64::consts::PI / 180.0;
+    let s1 = &rec.samples[1];
+    // Joint 3's position is flipped, its torque not; joint 2's torque doubled and offset.
+    assert!((s1.state.q_rad[2] - 40.11 * deg).abs() < 1e-12);
+    assert!((s1.state.tau_nm[2] + 5.53).abs() < 1e-12);
+    assert!((s1.state.tau_nm[1] - (2.0 * -1.95 + 0.5)).abs() < 1e-12);
+    // The commands follow their signal's sign: q3_cmd is flipped like q3.
+    assert!((s1.command.q_rad[2] - 40.11 * deg).abs() < 1e-12);
+
+    // A torque sign in `[signals.tau]` that contradicts `[joints]` is refused.
+    let clash = dir.path().join("clash.toml");
+    std::fs::write(
+        &clash,
+        map.replace(
+            "[joints]\n",
+            "[signals.tau]\nsign = [1, 1, 1, 1, 1, 1]\n[joints]\n",
+        ),
+    )
+    .unwrap();
+    let o = import(
+        clash.to_str().unwrap(),
+        &["examples/import/arm_log.csv"],
+        &out,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("clash.toml: `signals.tau.sign`: joint 3: 1 here but -1 in `joints.sign`"),
+        "{t}"
+    );
 }
