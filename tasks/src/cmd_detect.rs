@@ -57,6 +57,13 @@ pub struct TrainArgs {
     /// The chain's tip link (default: the URDF's leaf, or the known robot's).
     #[arg(long)]
     pub tip: Option<String>,
+    /// Train even when the torque readings contradict the robot model. Before training, the
+    /// torques of the training logs' slow stretches are fitted against the URDF's gravity
+    /// model per joint (as `copre log check` does): a joint whose torque reads against gravity
+    /// (a flipped sign) refuses the run (exit 2) unless this flag is given; a gain off by more
+    /// than 25 % is a warning.
+    #[arg(long)]
+    pub ignore_model_check: bool,
 }
 
 /// Arguments of `copre calibrate`.
@@ -111,7 +118,25 @@ pub(crate) fn chain_of(
             run.path.display()
         ))
     })?;
-    let (base, tip) = match (base, tip, run.meta.robot.as_str()) {
+    chain_from_urdf(
+        urdf,
+        &run.path.display().to_string(),
+        &run.meta.robot,
+        base,
+        tip,
+    )
+}
+
+/// The chain of `urdf` (read from `origin`) for a recording of `robot`: the known robots' base
+/// and tip unless given.
+pub(crate) fn chain_from_urdf(
+    urdf: &str,
+    origin: &str,
+    robot: &str,
+    base: Option<&str>,
+    tip: Option<&str>,
+) -> anyhow::Result<Chain> {
+    let (base, tip) = match (base, tip, robot) {
         (None, None, "g1_right_arm") => (
             Some(copre_robot::models::G1_BASE),
             Some(copre_robot::models::G1_TIP),
@@ -122,7 +147,59 @@ pub(crate) fn chain_of(
         ),
         (b, t, _) => (b, t),
     };
-    Chain::from_urdf_str(urdf, &run.path.display().to_string(), base, tip).map_err(usage)
+    Chain::from_urdf_str(urdf, origin, base, tip).map_err(usage)
+}
+
+/// The check of the training logs' torques against the model before `copre train` trains
+/// (see [`TrainArgs::ignore_model_check`]). Logs too short or too fast to check are said so.
+fn model_check(chain: &Chain, runs: &[RunData], ignore: bool) -> anyhow::Result<()> {
+    use crate::model_check::{Check, TRAIN_SCALE_TOLERANCE, Verdict};
+    let logs: Vec<_> = runs
+        .iter()
+        .filter(|r| r.samples.first().map(|s| s.state.q_rad.len()) == Some(chain.dof()))
+        .map(|r| {
+            let states: Vec<_> = r.samples.iter().map(|s| s.state.clone()).collect();
+            let contact = vec![false; states.len()];
+            (states, contact)
+        })
+        .collect();
+    let check = match Check::run_many(chain, &logs, false) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("note: the torque readings were not checked against the model: {e:#}");
+            return Ok(());
+        }
+    };
+    let names = chain.joint_names();
+    let mut flipped = Vec::new();
+    for (j, v) in check.verdicts(TRAIN_SCALE_TOLERANCE).iter().enumerate() {
+        match v {
+            Verdict::Flipped | Verdict::FrictionFlipped => flipped.push(names[j].clone()),
+            Verdict::Scale(a) => eprintln!(
+                "warning: {}'s torque reads {:.2} × the model's gravity torque on the slow \
+                 stretches of the training logs; check the map's scale (`copre log check`)",
+                names[j], a
+            ),
+            _ => {}
+        }
+    }
+    if flipped.is_empty() {
+        return Ok(());
+    }
+    let message = format!(
+        "the training logs' torques read against the robot model on {} (a flipped sign: run \
+         `copre log check` on the logs, or `copre import csv --check`, for the map lines that \
+         fix it)",
+        flipped.join(", ")
+    );
+    if ignore {
+        eprintln!("warning: {message}; training anyway (--ignore-model-check)");
+        Ok(())
+    } else {
+        Err(usage(anyhow::anyhow!(
+            "{message}; --ignore-model-check trains anyway"
+        )))
+    }
 }
 
 /// `copre train`.
@@ -155,6 +232,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
     let train_runs = read_runs(&tr)?;
     let val_runs = read_runs(&va)?;
     let chain = chain_of(&train_runs[0], a.base.as_deref(), a.tip.as_deref())?;
+    model_check(&chain, &train_runs, a.ignore_model_check)?;
     let method: Method = a
         .method
         .parse()

@@ -1,5 +1,6 @@
 //! `copre import csv`: any arm's CSV logs as a copre recording, described by a map file (TOML,
-//! [`crate::import_map`]).
+//! [`crate::import_map`]), and `--check`: the mapped torques fitted against the URDF's own
+//! dynamics ([`crate::model_check`]).
 //!
 //! The map names the columns of q, q̇, τ and the optional commands (q_cmd, q̇_cmd, τ_ff), the
 //! time column or a fixed rate, the units, each signal's sign, scale and offset per joint, the
@@ -50,9 +51,24 @@ pub struct CsvArgs {
     /// The CSV files, concatenated in the order given.
     #[arg(required = true, num_args = 1..)]
     pub inputs: Vec<PathBuf>,
-    /// The recording to write.
+    /// The recording to write (optional with `--check`).
+    #[arg(long, required_unless_present = "check")]
+    pub out: Option<PathBuf>,
+    /// Check the map against the robot model instead of (or, with `--out`, before) importing:
+    /// on the slow, contact-free stretches, fit each joint's mapped torque against the URDF's
+    /// gravity torque with viscous and Coulomb friction and an offset, and print per joint the
+    /// sign, scale and offset that explain it, the fit's R², and the `[signals.*]` lines to put
+    /// in the map. Exits with 1 when the fit contradicts the map (nothing is written then).
     #[arg(long)]
-    pub out: PathBuf,
+    pub check: bool,
+    /// With `--check`: also fit an unmodelled load at the tool (mass and centre of mass), with
+    /// the map's torque gains.
+    #[arg(long, requires = "check")]
+    pub load: bool,
+    /// With `--load`: write the URDF with the fitted load fixed to the tip link (import with it
+    /// to put the load into the recordings' model).
+    #[arg(long, requires = "load")]
+    pub write_urdf: Option<PathBuf>,
 }
 
 /// Runs a `copre import` subcommand.
@@ -408,7 +424,29 @@ pub fn import_csv(a: &CsvArgs) -> anyhow::Result<ExitCode> {
         .map_err(usage)?;
     map.check_joints(&a.map, chain.dof())?;
     let rows = read_inputs(&map, &a.inputs, chain.dof())?;
-    let out = &a.out;
+    if a.check {
+        let states: Vec<JointState> = rows.iter().map(|r| r.state.clone()).collect();
+        let contact: Vec<bool> = rows.iter().map(|r| r.contact.unwrap_or(false)).collect();
+        let check = crate::model_check::Check::run(&chain, &states, &contact, a.load)?;
+        print!("{}", check.report(&chain.joint_names()));
+        let contradicts = check.contradicts(crate::model_check::CHECK_SCALE_TOLERANCE);
+        if contradicts {
+            println!("\nthe mapped torques contradict the robot model; nothing imported");
+        }
+        print!("{}", check.map_lines(&map, &a.map, chain.dof()));
+        if let Some(w) = &a.write_urdf {
+            check.write_urdf_with_load(&urdf_text, chain.tip_link(), w)?;
+        }
+        if contradicts {
+            return Ok(ExitCode::from(1));
+        }
+        if a.out.is_none() {
+            return Ok(ExitCode::SUCCESS);
+        }
+    }
+    let Some(out) = &a.out else {
+        return Err(usage(anyhow!("--out: give the recording to write")));
+    };
     write_recording(a, &map, &chain, &urdf_text, &rows, out)
 }
 

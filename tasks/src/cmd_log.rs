@@ -32,6 +32,33 @@ pub enum LogCommand {
         #[arg(long)]
         map: Option<std::path::PathBuf>,
     },
+    /// Check recordings' torque readings against the robot model: on the slow, contact-free
+    /// stretches (|q̇| ≤ 0.5 rad/s, |q̈| ≤ 1 rad/s², 0.5 s from a labelled contact), fit each
+    /// joint's torque against the URDF's gravity torque with viscous and Coulomb friction and
+    /// an offset; print the gain (sign included), offset, R² and a verdict per joint, and for
+    /// an imported recording whose map is at hand, the map lines that correct it. With
+    /// `--load`, also the unmodelled load at the tool (mass, centre of mass) with its fit.
+    /// Exits with 1 when a joint's fit contradicts the readings' sign or scale (5 %).
+    Check {
+        /// The MCAP files (one robot; their URDF is the first file's unless `--urdf`).
+        #[arg(required = true, num_args = 1..)]
+        files: Vec<std::path::PathBuf>,
+        /// The URDF to check against (default: the one the first recording carries).
+        #[arg(long)]
+        urdf: Option<std::path::PathBuf>,
+        /// The chain's base link (default: the URDF's root, or the known robot's).
+        #[arg(long)]
+        base: Option<String>,
+        /// The chain's tip link (default: the URDF's leaf, or the known robot's).
+        #[arg(long)]
+        tip: Option<String>,
+        /// Also fit an unmodelled load at the tool, with the readings' gains as recorded.
+        #[arg(long)]
+        load: bool,
+        /// With `--load`: write the URDF with the fitted load fixed to the tip link.
+        #[arg(long, requires = "load")]
+        write_urdf: Option<std::path::PathBuf>,
+    },
 }
 
 /// Runs a `copre log` subcommand.
@@ -55,7 +82,98 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
+        LogCommand::Check {
+            files,
+            urdf,
+            base,
+            tip,
+            load,
+            write_urdf,
+        } => check(
+            &files,
+            urdf.as_deref(),
+            base.as_deref(),
+            tip.as_deref(),
+            load,
+            write_urdf.as_deref(),
+        ),
     }
+}
+
+/// `copre log check`.
+fn check(
+    files: &[std::path::PathBuf],
+    urdf: Option<&Path>,
+    base: Option<&str>,
+    tip: Option<&str>,
+    load: bool,
+    write_urdf: Option<&Path>,
+) -> anyhow::Result<ExitCode> {
+    let mut logs = Vec::new();
+    let mut first: Option<Recording> = None;
+    for f in files {
+        let rec = read_recording(f).map_err(crate::usage)?;
+        let gt = copre_robot::recording::read_ground_truth(f).map_err(crate::usage)?;
+        let states: Vec<_> = rec.samples.iter().map(|s| s.state.clone()).collect();
+        let times: Vec<f64> = states.iter().map(|s| s.t_secs).collect();
+        let contact = copre_detector::metrics::labels_at(&times, &gt.contact_label);
+        logs.push((states, contact));
+        if first.is_none() {
+            first = Some(rec);
+        }
+    }
+    let Some(first) = first else {
+        return Err(crate::usage(anyhow::anyhow!("no recordings given")));
+    };
+    let (text, origin) = match urdf {
+        Some(u) => (
+            std::fs::read_to_string(u)
+                .map_err(|e| crate::usage(anyhow::anyhow!("reading {}: {e}", u.display())))?,
+            u.display().to_string(),
+        ),
+        None => (
+            first.urdf_text.clone().ok_or_else(|| {
+                crate::usage(anyhow::anyhow!(
+                    "{}: the recording carries no URDF; give --urdf",
+                    files[0].display()
+                ))
+            })?,
+            files[0].display().to_string(),
+        ),
+    };
+    let chain = crate::cmd_detect::chain_from_urdf(&text, &origin, &first.meta.robot, base, tip)?;
+    for (f, (states, _)) in files.iter().zip(&logs) {
+        if states.first().map(|s| s.q_rad.len()) != Some(chain.dof()) {
+            return Err(crate::usage(anyhow::anyhow!(
+                "{}: its joints do not match the {}-joint chain of {origin}",
+                f.display(),
+                chain.dof()
+            )));
+        }
+    }
+    let check = crate::model_check::Check::run_many(&chain, &logs, load)?;
+    print!("{}", check.report(&chain.joint_names()));
+    // An imported recording names its map: print the lines that correct it.
+    if let Some(map_path) = first
+        .meta
+        .extra
+        .get("import_map")
+        .map(std::path::PathBuf::from)
+        && let Ok(mut map) = crate::import_map::ImportMap::read(&map_path)
+        && map.check_joints(&map_path, chain.dof()).is_ok()
+    {
+        print!("{}", check.map_lines(&map, &map_path, chain.dof()));
+    }
+    if let Some(w) = write_urdf {
+        check.write_urdf_with_load(&text, chain.tip_link(), w)?;
+    }
+    Ok(
+        if check.contradicts(crate::model_check::CHECK_SCALE_TOLERANCE) {
+            ExitCode::from(1)
+        } else {
+            ExitCode::SUCCESS
+        },
+    )
 }
 
 /// Writes `file`'s samples to `csv` and the import map to `map` (both atomically); returns the

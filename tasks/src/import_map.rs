@@ -578,6 +578,11 @@ impl ImportMap {
             Signal::Tau => 1.0,
         }
     }
+
+    /// Whether `[joints]` gives a `sign` or `scale` list.
+    pub fn has_joint_lists(&self) -> bool {
+        self.joints_sign.is_some() || self.joints_scale.is_some()
+    }
 }
 
 #[cfg(test)]

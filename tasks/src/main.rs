@@ -13,6 +13,8 @@ mod cmd_model;
 mod cmd_sim;
 mod import_map;
 mod logs_bench;
+mod model_check;
+mod model_fit;
 mod report;
 
 use std::process::ExitCode;

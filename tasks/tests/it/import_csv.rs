@@ -1,6 +1,7 @@
 //! `copre import csv`: the shipped example imports with its units and signs applied and its
 //! contact labels kept as ground truth; bad maps and rows are refused naming the file, the
-//! file's line and the column (exit 2, nothing written); `copre train` takes imported files.
+//! file's line and the column (exit 2, nothing written); `copre train` takes imported files;
+//! `--check` finds a flipped torque sign and a scale error on a simulated log.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -188,11 +189,9 @@ fn bad_rows_and_maps_name_file_row_and_column() {
 }
 
 /// Two imported logs of a slow sweep with gravity torques from the URDF (rad, fixed rate, gains
-/// given): `copre train` reads them, splits them into training and validation, and trains.
-#[test]
-fn train_accepts_imported_logs() {
-    let dir = tempfile::tempdir().unwrap();
-    let chain = copre_robot::models::arx_l5().unwrap();
+/// given) in `dir`, joint `flip`'s torque negated (`usize::MAX`: none).
+fn imported_sweeps(dir: &tempfile::TempDir, flip: usize) -> Vec<PathBuf> {
+    let chain = copre_robot::models::arx_l5().expect("test set-up");
     let g = copre_robot::math::default_gravity();
     let map = dir.path().join("map.toml");
     let cols = |p: &str| {
@@ -216,7 +215,7 @@ fn train_accepts_imported_logs() {
             cols("qdc")
         ),
     )
-    .unwrap();
+    .expect("test set-up");
     let mut outs = Vec::new();
     for (f, phase) in [("a", 0.0), ("b", 1.0)] {
         let mut csv = String::new();
@@ -237,7 +236,10 @@ fn train_accepts_imported_logs() {
             let qd: Vec<f64> = (0..6)
                 .map(|j| 0.2 * w * (w * t + phase + j as f64).cos())
                 .collect();
-            let tau = chain.gravity_torques(&q, &g);
+            let mut tau = chain.gravity_torques(&q, &g);
+            if flip < 6 {
+                tau[flip] = -tau[flip];
+            }
             let row: Vec<String> = q
                 .iter()
                 .chain(&qd)
@@ -250,16 +252,28 @@ fn train_accepts_imported_logs() {
             csv.push('\n');
         }
         let path = dir.path().join(format!("{f}.csv"));
-        std::fs::write(&path, csv).unwrap();
+        std::fs::write(&path, csv).expect("test set-up");
         let out = dir.path().join(format!("{f}.mcap"));
-        let o = import(map.to_str().unwrap(), &[path.to_str().unwrap()], &out);
+        let o = import(
+            map.to_str().expect("test set-up"),
+            &[path.to_str().expect("test set-up")],
+            &out,
+        );
         assert!(o.status.success(), "{}", text(&o));
         assert_eq!(
-            read_recording(&out).unwrap().command_source,
+            read_recording(&out).expect("test set-up").command_source,
             CommandSource::Recorded
         );
         outs.push(out);
     }
+    outs
+}
+
+/// `copre train` reads imported logs, splits them into training and validation, and trains.
+#[test]
+fn train_accepts_imported_logs() {
+    let dir = tempfile::tempdir().unwrap();
+    let outs = imported_sweeps(&dir, usize::MAX);
     let model = dir.path().join("model");
     let o = copre(&[
         "train",
@@ -273,6 +287,40 @@ fn train_accepts_imported_logs() {
     ]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("model written"), "{}", text(&o));
+}
+
+/// Issue 16: a training run on logs whose torque reads against the model's gravity says so
+/// before it trains: refused (exit 2) naming the joint, unless `--ignore-model-check`.
+#[test]
+fn train_refuses_logs_whose_torque_reads_against_gravity() {
+    let dir = tempfile::tempdir().unwrap();
+    let outs = imported_sweeps(&dir, 2);
+    let model = dir.path().join("model");
+    let train = |extra: &[&str]| {
+        let mut args = vec![
+            "train",
+            "--data",
+            outs[0].to_str().unwrap(),
+            outs[1].to_str().unwrap(),
+            "--out",
+            model.to_str().unwrap(),
+            "--epochs",
+            "1",
+        ];
+        args.extend_from_slice(extra);
+        copre(&args)
+    };
+    let o = train(&[]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(
+        t.contains("read against the robot model on joint3") && t.contains("--ignore-model-check"),
+        "{t}"
+    );
+    assert!(!model.exists());
+    let o = train(&["--ignore-model-check"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("training anyway"), "{}", text(&o));
 }
 
 /// The example with line `line` (1-based, the header is line 1) replaced by `f(cells)`.
@@ -497,5 +545,167 @@ fn signal_tables_map_each_signal_on_its_own() {
     assert!(
         t.contains("clash.toml: `signals.tau.sign`: joint 3: 1 here but -1 in `joints.sign`"),
         "{t}"
+    );
+}
+
+/// Records a broad contact-free run of the simulated ARX (instance `instance`, run `run`) of
+/// `secs` into `path`, with an optional payload only the plant knows.
+pub(crate) fn sim_broad(
+    path: &Path,
+    instance: u64,
+    run: u64,
+    secs: f64,
+    payload: Option<copre_sim::TipPayload>,
+) {
+    use copre_sim::trial::{TrialKind, TrialSpec, run_trial};
+    let robot = copre_sim::RobotKind::Arx;
+    let nominal = copre_sim::sim_arm::nominal_chain(robot).expect("test set-up");
+    let mut spec = TrialSpec::new(
+        robot,
+        TrialKind::Broad {
+            duration_secs: secs,
+        },
+        instance,
+        run,
+    );
+    spec.payload = payload;
+    let meta = copre_robot::recording::RecordingMeta {
+        robot: nominal.robot_name().to_string(),
+        joint_names: nominal.joint_names(),
+        sample_period_secs: 0.032,
+        producer: "import_csv test".into(),
+        extra: Default::default(),
+    };
+    let mut w =
+        copre_robot::recording::RecordingWriter::create(path, &meta, Some(nominal.urdf_text()))
+            .expect("test set-up");
+    run_trial(&spec, Some(&mut w)).expect("test set-up");
+    w.finish().expect("test set-up");
+}
+
+/// A `[signals.tau]` list printed by `--check` (`sign`, `scale` or `offset`).
+pub(crate) fn printed_list(out: &str, key: &str) -> Vec<f64> {
+    let tail = &out[out.rfind("[signals.tau]").expect("map lines printed")..];
+    let line = tail
+        .lines()
+        .find(|l| l.starts_with(&format!("{key} = [")))
+        .expect("the list");
+    line[key.len() + 4..line.len() - 1]
+        .split(", ")
+        .map(|x| x.parse().expect("test set-up"))
+        .collect()
+}
+
+/// The goal of issue 16: a simulated log exported to CSV, then joint 2's torque column negated
+/// and joint 3's read 10 % high (as a driver with another sign convention and a wrong current
+/// constant would log it). `--check` on the exported map flags both, and the `[signals.tau]`
+/// lines it prints, added to the map, make the check pass. On the clean export the fitted gains
+/// match the simulated readout's hidden per-joint gains.
+#[test]
+fn check_finds_a_flipped_torque_sign_and_a_scale_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let mcap = dir.path().join("broad.mcap");
+    let instance = 3;
+    sim_broad(&mcap, instance, 11, 90.0, None);
+    let csv = dir.path().join("broad.csv");
+    let o = copre(&[
+        "log",
+        "export",
+        mcap.to_str().unwrap(),
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let map = dir.path().join("broad.csv.map.toml");
+    let check = |map: &Path, csv: &Path| {
+        copre(&[
+            "import",
+            "csv",
+            "--check",
+            "--map",
+            map.to_str().unwrap(),
+            "--urdf",
+            "robot/models/arx_l5.urdf",
+            csv.to_str().unwrap(),
+        ])
+    };
+    let clean = check(&map, &csv);
+    let clean_text = text(&clean);
+    println!("{clean_text}");
+    let clean_scale = printed_list(&clean_text, "scale");
+    let hidden = copre_sim::readout::ArxReadout::l5(instance)
+        .gains()
+        .to_vec();
+    println!("hidden readout gains: {hidden:?}");
+
+    // Corrupt the torque columns: tau2 negated, tau3 × 1.1.
+    let text_in = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text_in.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (c2, c3) = (col("tau2"), col("tau3"));
+    let mut out = header.join(",") + "\n";
+    for l in lines {
+        let mut cells: Vec<String> = l.split(',').map(str::to_string).collect();
+        let v2: f64 = cells[c2].parse().unwrap();
+        let v3: f64 = cells[c3].parse().unwrap();
+        cells[c2] = format!("{}", -v2);
+        cells[c3] = format!("{}", v3 * 1.1);
+        out += &cells.join(",");
+        out.push('\n');
+    }
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, out).unwrap();
+    let o = check(&map, &bad);
+    let t = text(&o);
+    println!("{t}");
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    let row = |name: &str| {
+        t.lines()
+            .find(|l| l.trim_start().starts_with(name))
+            .unwrap()
+            .to_owned()
+    };
+    assert!(row("joint2").contains("SIGN FLIPPED"), "{t}");
+    assert!(row("joint3").contains("SCALE"), "{t}");
+    let sign = printed_list(&t, "sign");
+    let scale = printed_list(&t, "scale");
+    assert_eq!(sign, vec![1.0, -1.0, 1.0, 1.0, 1.0, 1.0], "{t}");
+    // Joint 3's correction is the clean one divided by 1.1; the others are the clean ones.
+    assert!(
+        (scale[2] * 1.1 / clean_scale[2] - 1.0).abs() < 0.005,
+        "{scale:?}"
+    );
+    for j in [1, 3, 4] {
+        assert!((scale[j] / clean_scale[j] - 1.0).abs() < 0.005, "{scale:?}");
+    }
+    // Where gravity determines the gain, the clean fit finds the readout's hidden gain, within
+    // what the nominal model's own error allows (its link 3 is 81 g lighter than the plant's,
+    // which joints 2 and 3 carry).
+    for j in 1..4 {
+        let ratio = 1.0 / clean_scale[j] / hidden[j];
+        assert!(
+            (ratio - 1.0).abs() < 0.1,
+            "joint {}: fitted {} vs hidden {}",
+            j + 1,
+            1.0 / clean_scale[j],
+            hidden[j]
+        );
+    }
+
+    // The printed lines, added to the map, make the check pass.
+    let lines = &t[t.rfind("[signals.tau]").unwrap()..];
+    let fixed = dir.path().join("fixed.toml");
+    std::fs::write(
+        &fixed,
+        std::fs::read_to_string(&map).unwrap() + "\n" + lines,
+    )
+    .unwrap();
+    let o = check(&fixed, &bad);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        !text(&o).contains("FLIPPED") && !text(&o).contains("SCALE"),
+        "{}",
+        text(&o)
     );
 }

@@ -160,6 +160,7 @@ mod benchmark_mini;
 mod demo_place;
 mod detect_cli;
 mod import_csv;
+mod log_check;
 mod log_info;
 mod logs_benchmark;
 mod shipped_models;
