@@ -113,11 +113,24 @@ pub fn slow_samples(
             .get(k)
             .is_some_and(|&c| c <= t + crit.contact_margin_secs)
     };
+    let dof = states.first().map_or(0, |s| s.q_rad.len());
+    // A sample with a wrong length or a non-finite value (a hostile recording) is left out.
+    let sound = |s: &JointState| {
+        s.q_rad.len() == dof
+            && s.qd_rad_s.len() == dof
+            && s.tau_nm.len() == dof
+            && s.q_rad
+                .iter()
+                .chain(&s.qd_rad_s)
+                .chain(&s.tau_nm)
+                .all(|x| x.is_finite())
+    };
     let mut out = Vec::new();
     for i in 1..n.saturating_sub(1) {
         let (a, s, b) = (&states[i - 1], &states[i], &states[i + 1]);
         let dt = b.t_secs - a.t_secs;
-        if !(dt > 0.0 && dt.is_finite()) {
+        let usable = dt > 0.0 && dt.is_finite() && sound(a) && sound(s) && sound(b);
+        if !usable {
             continue;
         }
         let qdd: Vec<f64> = (0..s.qd_rad_s.len())
@@ -687,6 +700,25 @@ mod tests {
         }
         // Joint 1 (a vertical axis) carries no gravity: its gain is not determined.
         assert!(!fits[0].as_ref().unwrap().determined());
+    }
+
+    /// Samples of a wrong length or with a NaN are left out of the slow stretches, not read.
+    #[test]
+    fn unsound_samples_are_left_out() {
+        let st = |t: f64, v: f64, n: usize| JointState {
+            t_secs: t,
+            q_rad: vec![0.1; n],
+            qd_rad_s: vec![v; n],
+            tau_nm: vec![0.0; n],
+        };
+        let mut states: Vec<JointState> = (0..10).map(|k| st(k as f64 * 0.01, 0.1, 6)).collect();
+        states[4] = st(0.04, f64::NAN, 6);
+        states[7] = st(0.07, 0.1, 3);
+        let kept: Vec<usize> = slow_samples(&states, &[], &SlowStretch::default())
+            .into_iter()
+            .map(|(i, _)| i)
+            .collect();
+        assert_eq!(kept, vec![1, 2]);
     }
 
     /// A 200 g load 5 cm out at the tool, under unknown gains: recovered exactly.

@@ -160,3 +160,27 @@ fn load_estimate_recovers_a_simulated_payload() {
     let (m0, _) = load_of(&check(&fixed_bare, &bare_csv, true));
     assert!(m0.abs() <= 0.02, "{m0} kg on the bare log");
 }
+
+/// `copre log check` on a recording: the per-joint table from the recording's own URDF; a
+/// missing file or a URDF of another arm is a usage error (exit 2).
+#[test]
+fn log_check_reads_recordings() {
+    let dir = tempfile::tempdir().unwrap();
+    let mcap = dir.path().join("short.mcap");
+    sim_broad(&mcap, 5, 3, 30.0, None);
+    let o = copre(&["log", "check", mcap.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(o.status.code().is_some_and(|c| c <= 1), "{t}");
+    assert!(t.contains("model check:") && t.contains("joint2"), "{t}");
+    let o = copre(&["log", "check", "no_such.mcap"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("no_such.mcap"), "{}", text(&o));
+    let o = copre(&[
+        "log",
+        "check",
+        "--urdf",
+        "robot/models/g1_right_arm.urdf",
+        mcap.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+}
