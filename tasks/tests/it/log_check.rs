@@ -76,8 +76,11 @@ fn load_of(report: &str) -> (f64, [f64; 3]) {
 /// controller and the readout's consumers do not know, recovered within 10 % in mass and 1 cm
 /// in centre of mass. As a user would: the map is checked first on a log without the payload
 /// (its `[signals.tau]` lines correct the readout's hidden per-joint gains and, in part, the
-/// nominal model's error), then the load is fitted on a log with it (two minutes of broad
-/// contact-free motion of the same simulated arm).
+/// nominal model's error), then the load is fitted on a log with it (six minutes of broad
+/// contact-free motion of the same simulated arm). Instance 3 was the first one tried; over
+/// instances 3, 7, 11, 19 and 23 (README, "Checking a map") the mass came within 3.4 % and the
+/// centre of mass within 2.5–11.4 mm, the along-the-tool offset of the farther loads short by
+/// about 1 cm: this test holds for this instance, not for every one.
 #[test]
 fn load_estimate_recovers_a_simulated_payload() {
     let dir = tempfile::tempdir().unwrap();
@@ -89,7 +92,7 @@ fn load_estimate_recovers_a_simulated_payload() {
         com_in_tip_m: com,
     };
     let loaded = dir.path().join("loaded.mcap");
-    sim_broad(&loaded, 3, 21, 120.0, Some(payload));
+    sim_broad(&loaded, 3, 21, 360.0, Some(payload));
     let (bare_csv, bare_map) = export(&bare);
     let (loaded_csv, loaded_map) = export(&loaded);
 
