@@ -197,8 +197,8 @@ fn cell(
     Ok(v)
 }
 
-/// Reads `path`'s rows into `out`. `prev` is the last row read before (of an earlier file):
-/// times must go on increasing from it; `t0` is the first row's time of the first file.
+/// Reads `path`'s rows (`n` joints) into `out`. `prev` is the last row read before, perhaps of
+/// an earlier file: times must go on increasing from it.
 fn read_file(
     path: &Path,
     m: &ImportMap,

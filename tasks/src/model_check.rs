@@ -160,6 +160,11 @@ impl Check {
                         Verdict::Agrees
                     }
                 }
+                // Friction judges the sign only where gravity cannot and the joint slides both
+                // ways (one way, friction and gravity are not apart).
+                Some(f) if f.gravity_std_nm >= MIN_GRAVITY_STD_NM || !f.both_ways => {
+                    Verdict::Unknown
+                }
                 Some(f) if f.friction_power_w < -FRICTION_POWER_NOISE_W => Verdict::FrictionFlipped,
                 Some(f) if f.friction_power_w > FRICTION_POWER_NOISE_W => Verdict::FrictionAgrees,
                 Some(_) => Verdict::Unknown,
@@ -198,9 +203,10 @@ impl Check {
              (c + e·|g|)·sgn(q̇) + d on the URDF's gravity torque g(q)\n",
             crate::model_fit::SLIDING_SPEED_RAD_S
         );
+        let w = names.iter().map(String::len).max().unwrap_or(5).max(5);
         let _ = writeln!(
             s,
-            "  {:<10} {:>6} {:>8} {:>7} {:>8} {:>9} {:>7} {:>8} {:>9}  verdict",
+            "  {:<w$} {:>6} {:>8} {:>7} {:>8} {:>9} {:>7} {:>8} {:>9}  verdict",
             "joint", "n", "a", "±", "d [N·m]", "f(0.1)", "R²", "std g", "left out"
         );
         let verdicts = self.verdicts(CHECK_SCALE_TOLERANCE);
@@ -209,8 +215,8 @@ impl Check {
             let Some(f) = f else {
                 let _ = writeln!(
                     s,
-                    "  {name:<10} not fitted: the joint never moves and its gravity torque is \
-                     constant"
+                    "  {name:<w$} not fitted: too few samples in which it slides, or \
+                     nothing varies"
                 );
                 continue;
             };
@@ -229,7 +235,10 @@ impl Check {
                      power in",
                     f.gravity_std_nm
                 ),
-                Verdict::Unknown => "undetermined (no varying gravity, too little motion)".into(),
+                Verdict::Unknown if !f.both_ways => {
+                    "undetermined: the joint slides one way only".into()
+                }
+                Verdict::Unknown => "undetermined: too little varying gravity or fit".into(),
             };
             // Where gravity does not vary, the gain is noise: not shown.
             let (a, se) = if f.gravity_std_nm >= MIN_GRAVITY_STD_NM {
@@ -239,7 +248,7 @@ impl Check {
             };
             let _ = writeln!(
                 s,
-                "  {name:<10} {:>6} {a:>8} {se:>7} {:>8.4} {:>9.4} {:>7.4} {:>8.3} {:>9.4}  {verdict}",
+                "  {name:<w$} {:>6} {a:>8} {se:>7} {:>8.4} {:>9.4} {:>7.4} {:>8.3} {:>9.4}  {verdict}",
                 f.samples,
                 f.offset_nm,
                 f.friction_at_0_1_nm,

@@ -64,6 +64,22 @@ fn nuisance_row(v: f64, load_nm: f64) -> [f64; NUISANCE] {
     [v, dir, load * dir, 1.0]
 }
 
+/// Whether joint `j` slides both ways in `samples`, each way in at least a tenth of the samples
+/// in which it slides. A joint that slides one way only has a Coulomb step that is a constant
+/// (the offset) and a load-dependent step that is a multiple of its gravity torque (the gain):
+/// its fit leaves both out, and its gain then carries the load-dependent friction.
+fn slides_both_ways(samples: &[FitSample], j: usize) -> bool {
+    let (mut pos, mut neg) = (0usize, 0usize);
+    for s in samples.iter().filter(|s| slides(s, j)) {
+        if s.qd_rad_s[j] > 0.0 {
+            pos += 1;
+        } else {
+            neg += 1;
+        }
+    }
+    pos.min(neg) >= ((pos + neg) / 10).max(1)
+}
+
 /// Whether joint `j` slides in sample `s` (only such rows enter the fits: at rest, static
 /// friction holds any torque within its band, so the reading does not tell gravity).
 fn slides(s: &FitSample, j: usize) -> bool {
@@ -191,6 +207,9 @@ pub fn prepare(
 pub struct JointFit {
     /// Samples used (those in which the joint slides).
     pub samples: usize,
+    /// Whether the joint slides both ways (else its fit has no Coulomb terms and its gain
+    /// carries the load-dependent friction: not [`JointFit::determined`]).
+    pub both_ways: bool,
     /// `a`: the reading's gain against the model's gravity torque (negative: the opposite sign;
     /// 0 with an infinite error where gravity does not vary).
     pub gain: f64,
@@ -221,7 +240,8 @@ impl JointFit {
     /// Whether the gravity torque varies enough, and the gain is tight enough, to read its
     /// sign and scale off the fit.
     pub fn determined(&self) -> bool {
-        self.gravity_std_nm >= MIN_GRAVITY_STD_NM
+        self.both_ways
+            && self.gravity_std_nm >= MIN_GRAVITY_STD_NM
             && self.gain.abs() > 10.0 * self.gain_se
             && self.r2 >= 0.5
     }
@@ -335,6 +355,7 @@ fn fit_one(
     let mut x = DMatrix::zeros(n, 1 + NUISANCE);
     let mut y = DVector::zeros(n);
     let mut mean_abs_g = 0.0;
+    let both_ways = slides_both_ways(samples, j);
     for (r, &k) in used.iter().enumerate() {
         let s = &samples[k];
         let t = s.tau_nm[j];
@@ -349,7 +370,9 @@ fn fit_one(
             }
         }
         for (c, v) in row.iter().enumerate() {
-            x[(r, 1 + c)] = *v;
+            // One way only: the direction steps are left out (see `slides_both_ways`).
+            let step = c == 1 || c == 2;
+            x[(r, 1 + c)] = if step && !both_ways { 0.0 } else { *v };
         }
     }
     let (beta, cov, resid) = solve_columns(&x, &y, fixed_gain.is_none().then_some(0))?;
@@ -392,6 +415,7 @@ fn fit_one(
         gravity_std_nm: gstd,
         neglected_rms_nm: rms(used.iter().map(|&k| samples[k].neglected_nm[j])),
         samples: n,
+        both_ways,
         friction_power_w: if power.is_empty() {
             0.0
         } else {
@@ -500,6 +524,7 @@ pub fn fit_payload(
         }
     }
     let nuis = next;
+    let two_way: Vec<bool> = (0..n).map(|j| slides_both_ways(samples, j)).collect();
     let cols = nuis + NUISANCE * n;
     // The rows: (sample, joint) where the joint slides.
     let pairs: Vec<(usize, usize)> = (0..ns)
@@ -532,7 +557,8 @@ pub fn fit_payload(
                     x[(r, gc)] = s.gravity_nm[j] + load;
                 }
                 for (c, v) in row.iter().enumerate() {
-                    x[(r, base + c)] = *v;
+                    let step = c == 1 || c == 2;
+                    x[(r, base + c)] = if step && !two_way[j] { 0.0 } else { *v };
                 }
             }
         }
@@ -700,6 +726,21 @@ mod tests {
         }
         // Joint 1 (a vertical axis) carries no gravity: its gain is not determined.
         assert!(!fits[0].as_ref().unwrap().determined());
+    }
+
+    /// A joint that slides one way only: its Coulomb steps cannot be told from the offset and
+    /// the gain, so the fit is not taken as determining its sign or scale (on a 15 s simulated
+    /// G1 log a one-way shoulder joint was read as a flipped sign).
+    #[test]
+    fn one_way_motion_determines_nothing() {
+        let chain = arx();
+        let mut samples = samples_of(&chain, &chain, &[1.0; 6], usize::MAX);
+        for s in &mut samples {
+            s.qd_rad_s[1] = s.qd_rad_s[1].abs().max(0.06);
+        }
+        let f = fit_joints(&samples, 6)[1].clone().unwrap();
+        assert!(!f.both_ways && !f.determined(), "{f:?}");
+        assert!(fit_joints(&samples, 6)[2].as_ref().unwrap().determined());
     }
 
     /// Samples of a wrong length or with a NaN are left out of the slow stretches, not read.
