@@ -27,8 +27,9 @@ use crate::usage;
 const LOAD_SPHERE_RADIUS_M: f64 = 0.02;
 
 /// Largest gain error `--check` accepts, as a fraction (5 %): a reading 5 % off puts 5 % of the
-/// gravity torque into the detector's residuals, as much as the simulated ARX's whole readout
-/// noise on its shoulder; smaller errors are reported but not refused.
+/// gravity torque into the detector's residuals (about 0.17 N·m on the simulated ARX's
+/// shoulder, three times its readout noise of 0.06 N·m); smaller errors are reported, not
+/// refused.
 pub const CHECK_SCALE_TOLERANCE: f64 = 0.05;
 
 /// Largest gain error `copre train` accepts before it warns, as a fraction (25 %).
