@@ -194,12 +194,8 @@ fn mutated_csv_logs_and_maps_import_or_exit_2_naming_the_file() {
                 ok += 1;
             }
             Some(2) => {
-                // Some row errors still say "row N of the input" instead of naming the file (a
-                // CSV finding of issue 15 being fixed in the importer): accept the row for now.
                 assert!(
-                    stderr.contains("log.csv")
-                        || stderr.contains("map.toml")
-                        || stderr.contains("row "),
+                    stderr.contains("log.csv") || stderr.contains("map.toml"),
                     "no input named in: {stderr}\n{inputs}"
                 );
                 assert!(!out_path.exists(), "a refused import wrote {inputs}");

@@ -163,6 +163,7 @@ mod fuzz_cli;
 mod fuzz_import;
 mod hostile_input;
 mod import_csv;
+mod log_check;
 mod log_info;
 mod logs_benchmark;
 mod shipped_models;
