@@ -7,24 +7,13 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 use copre_robot::recording::{RecordingMeta, RecordingWriter};
 use copre_robot::{JointCommand, JointState, models};
 use serde_json::json;
 
-fn copre(args: &[&str]) -> Output {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    Command::new(env!("CARGO_BIN_EXE_copre"))
-        .args(args)
-        .current_dir(root)
-        .output()
-        .unwrap()
-}
-
-fn text(out: &[u8]) -> String {
-    String::from_utf8_lossy(out).into_owned()
-}
+use super::{copre, text};
 
 /// Runs `copre ARGS`, asserts exit code 2 and that stderr holds every one of `want`.
 fn refused(args: &[&str], want: &[&str]) {

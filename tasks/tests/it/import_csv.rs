@@ -20,7 +20,7 @@ fn copre(args: &[&str]) -> Output {
         .expect("the copre binary runs")
 }
 
-fn text(o: &Output) -> String {
+pub(crate) fn text(o: &Output) -> String {
     format!(
         "{}{}",
         String::from_utf8_lossy(&o.stdout),

@@ -3,26 +3,9 @@
 //! knows.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-use crate::import_csv::{printed_list, sim_broad};
-
-fn copre(args: &[&str]) -> Output {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    Command::new(env!("CARGO_BIN_EXE_copre"))
-        .args(args)
-        .current_dir(root)
-        .output()
-        .expect("the copre binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+use super::copre;
+use crate::import_csv::{printed_list, sim_broad, text};
 
 /// Exports `mcap` to CSV next to it: the CSV and its map.
 fn export(mcap: &Path) -> (PathBuf, PathBuf) {
