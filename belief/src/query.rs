@@ -18,6 +18,11 @@ pub struct PathOccupancy {
     /// path and on one through space shown free; grows with contact evidence on the path. Free
     /// evidence elsewhere on the path does not offset it.
     pub obstruction_nats: f64,
+    /// The largest single cell's share of `obstruction_nats`: `max(0, ln(1 − p_prior) − ln(1 − p))`
+    /// over the swept cells, nats (≥ 0). One contact raises a fan of cells, each a place its one
+    /// obstacle may be; the sum counts that one obstacle once per cell a path sweeps, the peak
+    /// once.
+    pub peak_obstruction_nats: f64,
     /// Swept cells.
     pub cells: usize,
     /// The highest probability among the swept cells (0 when none).
@@ -85,13 +90,16 @@ impl BeliefGrid {
         let (set, _, samples_outside) = self.swept_cell_set(geometry, poses)?;
         let mut log_free = 0.0;
         let mut obstruction_nats = 0.0;
+        let mut peak_obstruction_nats: f64 = 0.0;
         let mut max_probability: f64 = 0.0;
         // ln(1 − σ(l)) = −ln(1 + e^l), accurate near p = 1 as well.
         let prior_cell = -self.prior_log_odds().exp().ln_1p();
         for i in set.iter() {
             let cell = -self.log_odds(i).exp().ln_1p();
             log_free += cell;
-            obstruction_nats += (prior_cell - cell).max(0.0);
+            let evidence = (prior_cell - cell).max(0.0);
+            obstruction_nats += evidence;
+            peak_obstruction_nats = peak_obstruction_nats.max(evidence);
             max_probability = max_probability.max(self.probability(i));
         }
         let log_free_prior = set.len() as f64 * prior_cell;
@@ -99,6 +107,7 @@ impl BeliefGrid {
             log_free,
             log_free_prior,
             obstruction_nats,
+            peak_obstruction_nats,
             cells: set.len(),
             max_probability,
             samples_outside,
@@ -272,5 +281,42 @@ mod tests {
         let above: Vec<_> = g.cells_above(0.5).collect();
         assert!(above.len() > r.cells);
         assert!(above.windows(2).all(|w| w[0].index < w[1].index));
+    }
+
+    #[test]
+    fn the_peak_counts_a_contacts_spread_once_and_the_sum_once_per_cell() {
+        let mut g = grid();
+        let ball = RigidGeometry::ball(0.01).unwrap();
+        let obs =
+            ContactObservation::new(&ball, Isometry3::translation(0.0, 0.0, 0.0), Vector3::x());
+        g.observe_contact(&obs).unwrap();
+        // A path through the raised spread ahead of the ball, and one along its edge.
+        let through = [
+            Isometry3::translation(0.03, -0.05, 0.0),
+            Isometry3::translation(0.03, 0.05, 0.0),
+        ];
+        let occ = g.path_occupancy(&ball, &through).unwrap();
+        assert!(occ.peak_obstruction_nats > 0.0);
+        assert!(
+            occ.obstruction_nats > 2.0 * occ.peak_obstruction_nats,
+            "{occ:?}"
+        );
+        // The peak is one cell's evidence: at most the most raised cell's.
+        let top = g
+            .cells_above(0.0)
+            .map(|c| c.probability)
+            .fold(0.0, f64::max);
+        let prior_free = 0.8f64.ln();
+        assert!(occ.peak_obstruction_nats <= prior_free - (1.0 - top).ln() + 1e-9);
+        // A path behind the ball sweeps no raised cell: both are zero.
+        let behind = [
+            Isometry3::translation(-0.06, -0.05, 0.0),
+            Isometry3::translation(-0.06, 0.05, 0.0),
+        ];
+        let occ = g.path_occupancy(&ball, &behind).unwrap();
+        assert_eq!(
+            (occ.obstruction_nats, occ.peak_obstruction_nats),
+            (0.0, 0.0)
+        );
     }
 }

@@ -23,6 +23,7 @@ use crate::calibrate::{
 };
 use crate::data::{Normalizer, WindowSpec};
 use crate::dataset::RunData;
+use crate::fa_prediction::{FaPrediction, PredictionConfig, predict_false_alarms};
 use crate::limits::{
     CONFIRM_K, HISTORY_STEPS, HORIZON_STEPS, JOINTS, check_finite, check_scales, check_size,
     check_value,
@@ -55,6 +56,11 @@ pub struct CalibrationRecord {
     pub files: Vec<String>,
     /// FA_t at γ per motion set: (set name, fraction of monitored time in confirmed alarm).
     pub fa_t_per_set: Vec<(String, f64)>,
+    /// The FA_t and alarm rate to expect on new contact-free data like the calibration set's,
+    /// with intervals and the calibration set's shortcomings (absent in models calibrated
+    /// before it was recorded).
+    #[serde(default)]
+    pub predicted: Option<FaPrediction>,
 }
 
 /// The contents of `config.json`.
@@ -408,11 +414,13 @@ impl ModelArtifact {
             .zip(&series)
             .map(|((name, _), set)| (name.clone(), false_alarm_fraction(set, gamma, confirm)))
             .collect();
+        let predicted = predict_false_alarms(&series, rule, confirm, PredictionConfig::default());
         Ok(self.config.calibration.insert(CalibrationRecord {
             gamma,
             rule,
             files,
             fa_t_per_set,
+            predicted: Some(predicted),
         }))
     }
 
@@ -770,6 +778,21 @@ fn check_config(path: &Path, c: &ArtifactConfig) -> Result<()> {
                 "a fraction in 0..=1",
                 |f| (0.0..=1.0).contains(&f),
             )?;
+        }
+        if let Some(p) = &cal.predicted {
+            for (field, v) in [
+                ("fa_t", p.fa_t),
+                ("fa_t_interval.0", p.fa_t_interval.0),
+                ("fa_t_interval.1", p.fa_t_interval.1),
+            ] {
+                check_value(
+                    path,
+                    format!("calibration.predicted.{field}"),
+                    v,
+                    "a fraction in 0..=1",
+                    |f| (0.0..=1.0).contains(&f),
+                )?;
+            }
         }
     }
     check_value(

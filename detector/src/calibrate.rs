@@ -122,6 +122,14 @@ pub fn sample_weights(t_secs: &[f64]) -> Vec<f64> {
 
 /// Monitored samples of a series: those at or after `t0 + skip_secs`.
 fn monitored(series: &ScoreSeries, skip_secs: f64) -> impl Iterator<Item = usize> + '_ {
+    monitored_range(series, skip_secs)
+}
+
+/// The indices of a series' monitored samples (at or after `t0 + skip_secs`), in order.
+pub(crate) fn monitored_range(
+    series: &ScoreSeries,
+    skip_secs: f64,
+) -> impl Iterator<Item = usize> + '_ {
     let t0 = series.t_secs.first().copied().unwrap_or(0.0);
     (0..series.t_secs.len()).filter(move |&i| series.t_secs[i] >= t0 + skip_secs)
 }
@@ -174,6 +182,12 @@ fn lowest_gamma_for_set(set: &[ScoreSeries], budget: f64, rule: ConfirmRule) -> 
             }
         }
     }
+    lowest_gamma_of_points(pts, total, budget)
+}
+
+/// The lowest γ whose alarm time, the summed weight of the points `(m, w)` with `m ≥ γ`, stays
+/// within `budget` of `total`.
+pub(crate) fn lowest_gamma_of_points(mut pts: Vec<(f64, f64)>, total: f64, budget: f64) -> f64 {
     if pts.is_empty() {
         return 0.0;
     }

@@ -17,6 +17,7 @@ pub mod baselines;
 pub mod calibrate;
 pub mod data;
 pub mod dataset;
+pub mod fa_prediction;
 pub mod families;
 pub mod limits;
 pub mod method;

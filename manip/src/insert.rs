@@ -128,6 +128,13 @@ pub struct CompliantEntry {
     pub min_progress: f64,
     /// A normalised score (score / γ) at or above this stops the push at once, > 1.
     pub score_cap: f64,
+    /// Where a blocked probe searches sideways before the attempt gives up, m across the row
+    /// (world y) from the blocked line, in the order tried (empty: no search). The book backs
+    /// off by `side_backoff_m`, moves across, comes back and probes again; the first side step
+    /// whose probe advances carries the push on from there.
+    pub side_steps_m: Vec<f64>,
+    /// How far the book backs off along the push before a side step, m.
+    pub side_backoff_m: f64,
 }
 
 impl CompliantEntry {
@@ -155,6 +162,22 @@ impl CompliantEntry {
             return bad(
                 "entry.score_cap",
                 format!("is {}, expected a finite value > 1", self.score_cap),
+            );
+        }
+        if let Some(v) = self
+            .side_steps_m
+            .iter()
+            .find(|v| !(v.is_finite() && v.abs() < 0.05))
+        {
+            return bad(
+                "entry.side_steps_m",
+                format!("holds {v}, expected finite steps under 0.05 m"),
+            );
+        }
+        if !(self.side_backoff_m.is_finite() && self.side_backoff_m > 0.0) {
+            return bad(
+                "entry.side_backoff_m",
+                format!("is {}, expected a finite value > 0", self.side_backoff_m),
             );
         }
         Ok(())
@@ -357,11 +380,11 @@ pub fn run_insert<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
                     .rehearse(machine.attempts())
                     .then(|| stop_rng.random_range(0.3..0.95) * push.duration_secs());
                 let first = ep.run_until(&push, true, planned)?;
-                let outcome = match (&task.entry, first) {
+                let (outcome, goal) = match (&task.entry, first) {
                     (Some(entry), Outcome::Contact(stop)) if planned.is_none() => {
                         feel_through(&mut ep, task, entry, stop, &goal)?
                     }
-                    (_, other) => other,
+                    (_, other) => (other, goal),
                 };
                 match outcome {
                     Outcome::Completed => {
@@ -421,75 +444,197 @@ fn book_front_x(task: &InsertTask, world_from_tip: &Isometry3) -> f64 {
 
 /// A push stopped by `stop`, confirmed on the way to `goal`: goes on through it in probes when
 /// the book is at the row's entrance (see [`CompliantEntry`]). Returns how the push ended: run
-/// to `goal`, or the contact that stops the attempt (with the whole push's traversed poses).
+/// to its goal (possibly moved sideways by a side step: the goal reached is returned with it),
+/// or the contact that stops the attempt (with the whole push's traversed poses).
 fn feel_through<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
     ep: &mut Episode<'_, A, O>,
     task: &InsertTask,
     entry: &CompliantEntry,
     stop: ContactStop,
     goal: &Isometry3,
-) -> Result<Outcome> {
+) -> Result<(Outcome, Isometry3)> {
     let front = book_front_x(task, &stop.world_from_tip_measured);
     if (front - task.front_x_m).abs() > entry.entry_window_m {
-        return Ok(Outcome::Contact(stop));
+        return Ok((Outcome::Contact(stop), *goal));
     }
     ep.note(&format!(
         "contact at the row's entrance ({:+.1} mm from the spines): pushing on while the book \
          advances",
         1e3 * (front - task.front_x_m)
     ))?;
-    let speed = task.primitives.insert_speed_m_s;
+    let mut goal = *goal;
     let mut here = stop.world_from_tip_cmd;
     let mut traversed = stop.traversed.clone();
+    let mut side_searched = false;
     loop {
         let to_goal = goal.translation.vector - here.translation.vector;
         let left = to_goal.norm();
         if left < 1e-6 {
-            return Ok(Outcome::Completed);
+            return Ok((Outcome::Completed, goal));
         }
-        let step = left.min(entry.probe_m);
         let to = Isometry3::from_parts(
-            (here.translation.vector + to_goal * (step / left)).into(),
+            (here.translation.vector + to_goal * (left.min(entry.probe_m) / left)).into(),
             goal.rotation,
         );
-        let probe = MotionPrimitive::approach(&here, &to, &task.primitives)?.at_speed(speed)?;
-        let before = book_front_x(task, &ep.measured_tip());
-        let out = ep.run_capped(&probe.path_from(&here), entry.score_cap)?;
-        let advance = book_front_x(task, &ep.measured_tip()) - before;
-        match out {
-            Outcome::Completed if advance < entry.min_progress * step => {
-                ep.note(&format!(
-                    "the book advanced {:.1} mm of {:.1} mm: blocked",
-                    1e3 * advance,
-                    1e3 * step
-                ))?;
-                // Back to where the probe began (where the book is held up) so the arm stops
-                // pressing; the probe's stretch is not part of the path to retreat along.
-                let back =
-                    MotionPrimitive::approach(&to, &here, &task.primitives)?.at_speed(speed)?;
-                ep.run(&back.path_from(&to), false)?;
-                return Ok(Outcome::Contact(ContactStop {
-                    t_secs: ep.t_secs(),
-                    world_from_tip_cmd: here,
-                    world_from_tip_measured: ep.measured_tip(),
-                    traversed,
-                    ..stop
-                }));
-            }
-            Outcome::Completed => {
+        match probe(ep, task, entry, &here, &to)? {
+            Probe::Advanced => {
                 traversed.push(to);
                 here = to;
             }
-            Outcome::Contact(mut s) => {
-                ep.note("the contact grew past the light-contact cap")?;
-                traversed.append(&mut s.traversed);
-                s.traversed = traversed;
-                s.f_hat_n = s.f_hat_n.or(stop.f_hat_n);
-                return Ok(Outcome::Contact(s));
+            Probe::Blocked if !side_searched => {
+                side_searched = true;
+                if let Some(shift) = side_search(ep, task, entry, &here, &to)? {
+                    let moved = |p: &Isometry3| {
+                        Isometry3::from_parts((p.translation.vector + shift).into(), p.rotation)
+                    };
+                    // The way the book went: back off, across, forward (a retreat follows it).
+                    let back = Isometry3::from_parts(
+                        (here.translation.vector - Vector3::x() * entry.side_backoff_m).into(),
+                        here.rotation,
+                    );
+                    traversed.extend([back, moved(&back), moved(&to)]);
+                    here = moved(&to);
+                    goal = moved(&goal);
+                    continue;
+                }
+                return Ok((blocked_stop(ep, here, traversed, stop), goal));
             }
-            fault @ Outcome::Fault(..) => return Ok(fault),
+            Probe::Blocked => {
+                back_off(ep, task, &to, &here)?;
+                return Ok((blocked_stop(ep, here, traversed, stop), goal));
+            }
+            Probe::Stopped(out) => match *out {
+                Outcome::Contact(mut s) => {
+                    ep.note("the contact grew past the light-contact cap")?;
+                    traversed.append(&mut s.traversed);
+                    s.traversed = traversed;
+                    s.f_hat_n = s.f_hat_n.or(stop.f_hat_n);
+                    return Ok((Outcome::Contact(s), goal));
+                }
+                other => return Ok((other, goal)),
+            },
         }
     }
+}
+
+/// How one probe of the compliant entry ended.
+enum Probe {
+    /// The measured book advanced enough; the arm is at the probe's end.
+    Advanced,
+    /// The probe ran to its end but the measured book did not advance; the arm presses there.
+    Blocked,
+    /// The score passed the cap or the detector faulted (boxed: a contact's stop carries its
+    /// traversed path).
+    Stopped(Box<Outcome>),
+}
+
+/// One probe from `from` to `to` at the insertion speed, judged by the measured book's advance.
+fn probe<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
+    ep: &mut Episode<'_, A, O>,
+    task: &InsertTask,
+    entry: &CompliantEntry,
+    from: &Isometry3,
+    to: &Isometry3,
+) -> Result<Probe> {
+    let step = (to.translation.vector - from.translation.vector).x;
+    let motion = MotionPrimitive::approach(from, to, &task.primitives)?
+        .at_speed(task.primitives.insert_speed_m_s)?;
+    let before = book_front_x(task, &ep.measured_tip());
+    let out = ep.run_capped(&motion.path_from(from), entry.score_cap)?;
+    let advance = book_front_x(task, &ep.measured_tip()) - before;
+    Ok(match out {
+        Outcome::Completed if advance < entry.min_progress * step => {
+            ep.note(&format!(
+                "the book advanced {:.1} mm of {:.1} mm: blocked",
+                1e3 * advance,
+                1e3 * step
+            ))?;
+            Probe::Blocked
+        }
+        Outcome::Completed => Probe::Advanced,
+        other => Probe::Stopped(Box::new(other)),
+    })
+}
+
+/// Moves the book back from `from` to `to` at the insertion speed, unwatched (the arm stops
+/// pressing on what held it up).
+fn back_off<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
+    ep: &mut Episode<'_, A, O>,
+    task: &InsertTask,
+    from: &Isometry3,
+    to: &Isometry3,
+) -> Result<()> {
+    let back = MotionPrimitive::approach(from, to, &task.primitives)?
+        .at_speed(task.primitives.insert_speed_m_s)?;
+    ep.run(&back.path_from(from), false)?;
+    Ok(())
+}
+
+/// The contact that stops an attempt after a blocked probe: the arm rests at `here` (where the
+/// probe began), with the push's `traversed` poses and the first confirmed contact's f̂.
+fn blocked_stop<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
+    ep: &mut Episode<'_, A, O>,
+    here: Isometry3,
+    traversed: Vec<Isometry3>,
+    stop: ContactStop,
+) -> Outcome {
+    Outcome::Contact(ContactStop {
+        t_secs: ep.t_secs(),
+        world_from_tip_cmd: here,
+        world_from_tip_measured: ep.measured_tip(),
+        traversed,
+        ..stop
+    })
+}
+
+/// After a probe from `here` to `to` was blocked: backs off, and for each side step (in the
+/// listed order) moves across, comes back level with `here` and probes again. Returns the shift
+/// (world) of the first side step whose probe advanced, with the arm at the end of that probe;
+/// or none, with the arm back at `here`.
+fn side_search<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
+    ep: &mut Episode<'_, A, O>,
+    task: &InsertTask,
+    entry: &CompliantEntry,
+    here: &Isometry3,
+    to: &Isometry3,
+) -> Result<Option<Vector3>> {
+    let at = |p: &Isometry3, dx: f64, dy: f64| {
+        Isometry3::from_parts(
+            (p.translation.vector + Vector3::new(dx, dy, 0.0)).into(),
+            p.rotation,
+        )
+    };
+    let back = at(here, -entry.side_backoff_m, 0.0);
+    back_off(ep, task, to, &back)?;
+    let mut from = back;
+    for &dy in &entry.side_steps_m {
+        ep.note(&format!(
+            "blocked: searching {:+.1} mm across the row",
+            1e3 * dy
+        ))?;
+        let beside = at(&back, 0.0, dy);
+        back_off(ep, task, &from, &beside)?;
+        let level = at(here, 0.0, dy);
+        let forward = MotionPrimitive::approach(&beside, &level, &task.primitives)?
+            .at_speed(task.primitives.insert_speed_m_s)?;
+        let out = ep.run_capped(&forward.path_from(&beside), entry.score_cap)?;
+        if matches!(out, Outcome::Completed) {
+            let ahead = at(to, 0.0, dy);
+            match probe(ep, task, entry, &level, &ahead)? {
+                Probe::Advanced => {
+                    ep.note(&format!("the book advances {:+.1} mm across", 1e3 * dy))?;
+                    return Ok(Some(Vector3::new(0.0, dy, 0.0)));
+                }
+                Probe::Blocked => back_off(ep, task, &ahead, &beside)?,
+                Probe::Stopped(_) => back_off(ep, task, &level, &beside)?,
+            }
+        } else {
+            back_off(ep, task, &level, &beside)?;
+        }
+        from = beside;
+    }
+    back_off(ep, task, &from, here)?;
+    Ok(None)
 }
 
 /// After a push that ran to its end: check the depth by the measured tool pose; release and lift

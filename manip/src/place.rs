@@ -14,7 +14,7 @@ use copre_detector::StreamingDetector;
 use copre_motion::IkSolver;
 use copre_planner::candidates::{PlacementConfig, SpotPattern, placement_spots};
 use copre_planner::primitives::PrimitiveConfig;
-use copre_planner::rank::RankConfig;
+use copre_planner::rank::{Evidence, RankConfig};
 use copre_planner::{Candidate, Event, MotionPrimitive, State, TaskKind};
 use copre_robot::Arm;
 use copre_robot::math::{Isometry3, UnitQuaternion, Vector3};
@@ -156,6 +156,21 @@ impl PlaceTask {
     }
 }
 
+/// How placement spots are ranked: by the strongest obstruction evidence on each approach (a
+/// contact's spread of raised cells is one obstacle, not one per cell a path sweeps), and with
+/// a failure's penalty reaching the held object's half width (a spot farther from a failed one
+/// than that is judged by the belief alone). With the grid's sum and a 3 cm reach, every spot of
+/// the 5 cm ring beside a felt cup scored below the 9 cm ring, so the block always landed 9 cm
+/// from its goal.
+fn place_rank_config(held: &HeldObject) -> RankConfig {
+    let [hx, hy, _] = held.half_extents_m;
+    RankConfig {
+        evidence: Evidence::Peak,
+        failure_length_m: hx.max(hy),
+        ..RankConfig::default()
+    }
+}
+
 /// Runs one placement episode on `arm`, resting at `q_start_rad`, with `detector` (none: the arm
 /// never stops for a contact), told to `observer`. The arm must hold the block.
 ///
@@ -195,7 +210,7 @@ pub fn run_place<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
         task.belief()?,
         &task.held,
         candidates,
-        RankConfig::default(),
+        place_rank_config(&task.held),
         task.primitives.clone(),
         0.03,
         start_tip,

@@ -21,10 +21,26 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Candidate, Error, Result};
 
+/// Which of the belief's obstruction evidence on a path the score uses as `E`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Evidence {
+    /// The sum over the swept cells ([`PathOccupancy::obstruction_nats`]): cells independent,
+    /// so a path through more raised cells is the more obstructed.
+    #[default]
+    Sum,
+    /// The strongest swept cell ([`PathOccupancy::peak_obstruction_nats`]): a contact's raised
+    /// cells are alternative places of one obstacle, so a path that grazes the edge of a
+    /// contact's spread is not charged once per cell it sweeps.
+    Peak,
+}
+
 /// The weights of the score.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct RankConfig {
+    /// Which obstruction evidence `E` is.
+    pub evidence: Evidence,
     /// Weight of the obstruction evidence on the approach path, per nat.
     pub feasibility_weight: f64,
     /// Weight of the distance to the goal, per m.
@@ -44,6 +60,7 @@ impl Default for RankConfig {
     /// 0.1 rad reach.
     fn default() -> Self {
         Self {
+            evidence: Evidence::Sum,
             feasibility_weight: 1.0,
             distance_weight_per_m: 20.0,
             yaw_weight_per_rad: 2.0,
@@ -100,7 +117,7 @@ pub struct FailedAttempt {
 /// The terms of one candidate's score.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScoreTerms {
-    /// Obstruction evidence on the approach path, nats (≥ 0).
+    /// Obstruction evidence on the approach path, nats (≥ 0), as [`RankConfig::evidence`] says.
     pub obstruction_nats: f64,
     /// `exp(−obstruction_nats)`: the estimated feasibility, in (0, 1].
     pub feasibility: f64,
@@ -146,13 +163,17 @@ pub fn score(
         .sum();
     let distance_m = candidate.features.distance_to_goal_m;
     let yaw_rad = candidate.features.yaw_rad;
-    let score = -config.feasibility_weight * occupancy.obstruction_nats
+    let evidence_nats = match config.evidence {
+        Evidence::Sum => occupancy.obstruction_nats,
+        Evidence::Peak => occupancy.peak_obstruction_nats,
+    };
+    let score = -config.feasibility_weight * evidence_nats
         - config.distance_weight_per_m * distance_m
         - config.yaw_weight_per_rad * yaw_rad.abs()
         - config.failure_weight * failure_penalty;
     ScoreTerms {
-        obstruction_nats: occupancy.obstruction_nats,
-        feasibility: (-occupancy.obstruction_nats).exp(),
+        obstruction_nats: evidence_nats,
+        feasibility: (-evidence_nats).exp(),
         free_probability: occupancy.free_probability(),
         distance_m,
         yaw_rad,
@@ -288,6 +309,47 @@ mod tests {
         assert!(terms(1).obstruction_nats > 1.0, "{:?}", terms(1));
         assert_eq!(terms(5).obstruction_nats, 0.0);
         assert!(terms(5).score > terms(1).score);
+    }
+
+    #[test]
+    fn peak_evidence_charges_a_spot_beside_a_contact_less_than_the_sum_does() {
+        let goal = Isometry3::translation(0.3, 0.0, 0.05);
+        let cands = placement_spots(&goal, &PlacementConfig::default()).unwrap();
+        let mut b = belief();
+        let ball = RigidGeometry::ball(0.01).unwrap();
+        let obs =
+            ContactObservation::new(&ball, Isometry3::translation(0.32, 0.0, 0.1), -Vector3::z());
+        b.observe_contact(&obs).unwrap();
+        let ranked = |evidence| {
+            let config = RankConfig {
+                evidence,
+                ..RankConfig::default()
+            };
+            rank(&cands, &b, &block(), drop_path, &[], &config).unwrap()
+        };
+        let (sum, peak) = (ranked(Evidence::Sum), ranked(Evidence::Peak));
+        let terms = |r: &[RankedCandidate], id: usize| {
+            r.iter()
+                .find(|c| c.candidate.id == id)
+                .unwrap()
+                .terms
+                .clone()
+        };
+        let mut compared = 0;
+        for id in 0..cands.len() {
+            let (s, p) = (terms(&sum, id), terms(&peak, id));
+            // The peak is one of the summed cells: never more, and less wherever several count.
+            assert!(p.obstruction_nats <= s.obstruction_nats + 1e-12, "{id}");
+            if s.obstruction_nats > 0.0 {
+                assert!(p.obstruction_nats > 0.0, "{id}");
+                compared += 1;
+            }
+        }
+        assert!(compared > 0);
+        // The spot at the contact is charged less by the peak but still ranks below the far
+        // side's (id 5), which neither charges.
+        assert!(terms(&peak, 1).obstruction_nats < terms(&sum, 1).obstruction_nats);
+        assert!(terms(&peak, 5).score > terms(&peak, 1).score);
     }
 
     #[test]

@@ -7,6 +7,7 @@ use anyhow::Context as _;
 use clap::Args;
 use copre_detector::calibrate::CalibrationRule;
 use copre_detector::dataset::{RunData, resolve_inputs, split_by_file};
+use copre_detector::fa_prediction::FaPrediction;
 use copre_detector::{
     Decision, Method, MethodConfig, ModelArtifact, TrainConfig, dataset::Role, evaluate_run,
     train_method,
@@ -385,7 +386,32 @@ pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
     for (name, fa) in &record.fa_t_per_set {
         println!("  set {name}: FA_t = {:.4} %", fa * 100.0);
     }
+    if let Some(p) = &record.predicted {
+        print_prediction(p);
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// What the calibration predicts for new contact-free data, and its warnings.
+fn print_prediction(p: &FaPrediction) {
+    println!(
+        "  expected on new contact-free data like these: FA_t {:.3} % (95 % interval {:.3}–{:.3} %), \
+         {:.1} alarms per hour ({:.1}–{:.1})",
+        100.0 * p.fa_t,
+        100.0 * p.fa_t_interval.0,
+        100.0 * p.fa_t_interval.1,
+        p.alarms_per_hour,
+        p.alarms_per_hour_interval.0,
+        p.alarms_per_hour_interval.1
+    );
+    println!(
+        "    (out-of-bag bootstrap: {} resamples of {} segments of {:.0} s, {:.0} s monitored; \
+         it cannot foresee drift: calibrate again when the arm, its load or its motions change)",
+        p.resamples, p.segments, p.segment_secs, p.monitored_secs
+    );
+    for w in &p.warnings {
+        println!("  warning: {w}");
+    }
 }
 
 /// `copre detect`.

@@ -64,14 +64,19 @@ pub fn believed_task(shelf: &ShelfScene, cell: &Workcell) -> InsertTask {
         depth_tolerance_m: DEPTH_TOLERANCE_M,
         depart_m: 0.04,
         // A contact confirmed within 5 mm of the spines is the row's entrance; probes of 2 mm
-        // (0.2 s at the insertion speed) each keep the push going only while the measured book
+        // (0.4 s at the insertion speed) each keep the push going only while the measured book
         // makes half of its commanded advance, and only while the score stays under three
-        // times the threshold. Assumed values, not swept.
+        // times the threshold. A blocked probe backs off 4 mm and searches 1.5 and 3 mm to
+        // either side, half the candidates' 6 mm spacing and less: a neighbour turned by an
+        // earlier push narrows the gap's entrance to a few millimetres more than the book.
+        // Assumed values, not swept.
         entry: Some(CompliantEntry {
             entry_window_m: 0.005,
             probe_m: 0.002,
             min_progress: 0.5,
             score_cap: 3.0,
+            side_steps_m: vec![0.0015, -0.0015, 0.003, -0.003],
+            side_backoff_m: 0.004,
         }),
         // The robot is told the gap is 24 mm wide and within 12 mm of where it believes it
         // (the scene draws 22–26 mm and ±12 mm); one push in five that fits is assumed to be
@@ -218,9 +223,22 @@ pub fn run(
     scene: &InsertScene,
     model: &LoadedModel,
 ) -> anyhow::Result<InsertSummary> {
+    let task = believed_task(&scene.shelf, &Workcell::of(copre_sim::RobotKind::Arx));
+    run_task(spec, scene, model, &task)
+}
+
+/// As [`run`], with the robot believing `task` instead of [`believed_task`]'s (another gap
+/// prior, another compliant entry).
+///
+/// # Errors
+/// As [`run`].
+pub fn run_task(
+    spec: &EpisodeSpec,
+    scene: &InsertScene,
+    model: &LoadedModel,
+    task: &InsertTask,
+) -> anyhow::Result<InsertSummary> {
     let shelf = &scene.shelf;
-    let cell = Workcell::of(copre_sim::RobotKind::Arx);
-    let task = believed_task(shelf, &cell);
     let scene_name = if scene.with_books { "books" } else { "free" };
     let mut prepared = prepare(
         spec,
@@ -268,7 +286,7 @@ pub fn run(
         &setup,
         &q_start,
         detector,
-        &task,
+        task,
         &settings,
     )?;
     recorder.finish()?;

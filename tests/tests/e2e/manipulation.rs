@@ -4,8 +4,10 @@
 //! neighbouring book's spine, the retry succeeds, and the same seed gives the same summary; a
 //! near-fit graze is felt through; without a detector the cup is pushed past its bound.
 
+use copre_sim::RobotKind;
 use copre_sim::cup::CupScene;
 use copre_sim::shelf::ShelfScene;
+use copre_sim::workcell::Workcell;
 use copre_tasks::app::arms::ArmChoice;
 use copre_tasks::app::episode::EpisodeSpec;
 use copre_tasks::app::insert::{self, InsertScene};
@@ -103,6 +105,30 @@ fn on_both_arms_the_detector_feels_a_spine_and_the_retry_inserts_the_book() {
             arm.name()
         );
     }
+}
+
+#[test]
+fn a_push_blocked_at_the_entrance_searches_sideways_and_inserts_the_book() {
+    // `tasks insert-book --seed 3020`: the gap 4.2 mm from where it is believed. The first
+    // pushes meet a neighbour's spine at the row's entrance and turn it a little, so the
+    // entrance is narrower than the gap. With the side search, the third attempt's push is
+    // blocked, moves 1.5 mm across in place and goes on to depth; without it (the same task with
+    // no side steps) all five attempts end in a contact.
+    let scene = InsertScene {
+        shelf: ShelfScene::randomized(3020),
+        with_books: true,
+    };
+    let cell = Workcell::of(RobotKind::Arx);
+    let with_search = insert::believed_task(&scene.shelf, &cell);
+    assert!(!with_search.entry.as_ref().unwrap().side_steps_m.is_empty());
+    let s = insert::run_task(&spec(ArmChoice::Sim, 3020), &scene, &copre(), &with_search).unwrap();
+    assert!(s.success, "{}", s.text());
+
+    let mut without = with_search.clone();
+    without.entry.as_mut().unwrap().side_steps_m.clear();
+    let s = insert::run_task(&spec(ArmChoice::Sim, 3020), &scene, &copre(), &without).unwrap();
+    assert!(!s.success, "{}", s.text());
+    assert_eq!(s.report.contacts, 5, "{}", s.text());
 }
 
 #[test]
