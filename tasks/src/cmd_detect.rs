@@ -112,6 +112,22 @@ fn read_runs(files: &[(PathBuf, Option<String>)]) -> anyhow::Result<Vec<RunData>
     Ok(runs)
 }
 
+/// Refuses a recording whose `/ground_truth/contact_label` is ever 1 as `use_` data (training,
+/// validation, calibration): the detector must learn and calibrate on contact-free motion only,
+/// and a contact trial there teaches it that contact is normal.
+fn refuse_contact_trials(files: &[(PathBuf, Option<String>)], use_: &str) -> anyhow::Result<()> {
+    for (path, _) in files {
+        let gt = copre_robot::recording::read_ground_truth(path).map_err(usage)?;
+        if let Some((t, _)) = gt.contact_label.iter().find(|(_, c)| *c) {
+            return Err(usage(anyhow::anyhow!(
+                "{}: /ground_truth/contact_label marks contact from t = {t:.3} s; {use_} needs                  contact-free recordings (leave contact trials out, or give them the role                  `contact` in a manifest)",
+                path.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Refuses a recording too short for the model to confirm any contact: "0 contact events"
 /// for it would read as a clean run when nothing could have been detected.
 pub(crate) fn check_long_enough(artifact: &ModelArtifact, run: &RunData) -> anyhow::Result<()> {
@@ -258,6 +274,8 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
             va.len()
         )));
     }
+    refuse_contact_trials(&tr, "training")?;
+    refuse_contact_trials(&va, "validation")?;
     let train_runs = read_runs(&tr)?;
     let val_runs = read_runs(&va)?;
     let options = ChainOptions::default().with_allow_nonphysical(a.allow_nonphysical);
@@ -363,6 +381,7 @@ pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
     if chosen.is_empty() {
         return Err(usage(anyhow::anyhow!("no calibration recordings")));
     }
+    refuse_contact_trials(&chosen, "calibration")?;
     let runs = read_runs(&chosen)?;
     for r in &runs {
         artifact

@@ -21,8 +21,8 @@ use std::process::ExitCode;
 
 use anyhow::{Context as _, anyhow};
 use clap::{Args, Subcommand};
-use copre_robot::Chain;
 use copre_robot::recording::{RecordingMeta, RecordingWriter};
+use copre_robot::{Chain, ChainOptions};
 use copre_robot::{JointCommand, JointState};
 
 use crate::import_map::{ColumnRef, ImportMap, Signal, TimeSource};
@@ -69,6 +69,10 @@ pub struct CsvArgs {
     /// to put the load into the recordings' model).
     #[arg(long, requires = "load")]
     pub write_urdf: Option<PathBuf>,
+    /// Accept a URDF whose inertials or limits are not physical (zero or negative masses,
+    /// inertia outside the triangle inequality, infinite limits), on purpose.
+    #[arg(long)]
+    pub allow_nonphysical: bool,
 }
 
 /// Runs a `copre import` subcommand.
@@ -417,8 +421,13 @@ pub(crate) fn read_inputs(
 /// `copre import csv`.
 pub fn import_csv(a: &CsvArgs) -> anyhow::Result<ExitCode> {
     let mut map = ImportMap::read(&a.map)?;
-    let chain =
-        Chain::from_urdf_file(&a.urdf, map.base.as_deref(), map.tip.as_deref()).map_err(usage)?;
+    let chain = Chain::from_urdf_file_with(
+        &a.urdf,
+        map.base.as_deref(),
+        map.tip.as_deref(),
+        ChainOptions::default().with_allow_nonphysical(a.allow_nonphysical),
+    )
+    .map_err(|e| usage(copre_tasks::cli::nonphysical_hint(e.into())))?;
     let urdf_text = std::fs::read_to_string(&a.urdf)
         .with_context(|| format!("reading {}", a.urdf.display()))
         .map_err(usage)?;

@@ -23,6 +23,11 @@ fn text(out: &[u8]) -> String {
 /// 300 samples at 50 Hz of a lagged tracking dynamic on the ARX's six joints, with `push_nm`
 /// added to every measured torque from sample 150 on.
 fn write_run(path: &Path, seed: u64, push_nm: f64) {
+    write_labelled_run(path, seed, push_nm, false);
+}
+
+/// As [`write_run`], and with `label` a `/ground_truth/contact_label` that is 1 where the push is.
+fn write_labelled_run(path: &Path, seed: u64, push_nm: f64, label: bool) {
     let chain = models::arx_l5().unwrap();
     let meta = RecordingMeta {
         robot: "arx_l5".into(),
@@ -52,6 +57,9 @@ fn write_run(path: &Path, seed: u64, push_nm: f64) {
         };
         let command = JointCommand::hold(cmd, vec![10.0; 6], vec![1.0; 6]);
         w.write_sample(&Sample { state, command }).unwrap();
+        if label {
+            w.write_contact_label(t, i >= 150).unwrap();
+        }
         q = next;
     }
     w.finish().unwrap();
@@ -162,4 +170,42 @@ fn train_calibrate_detect_round_trip() {
         "sometimes",
     ]);
     assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn a_contact_trial_is_refused_as_training_and_calibration_data() {
+    // A recording whose contact label says 1 from t = 3 s, among contact-free ones.
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    std::fs::create_dir(&data).unwrap();
+    for (name, seed) in [("a.mcap", 1), ("b.mcap", 2), ("c.mcap", 3)] {
+        write_run(&data.join(name), seed, 0.0);
+    }
+    let labelled = data.join("touch.mcap");
+    write_labelled_run(&labelled, 5, 3.0, true);
+    let s = |p: &Path| p.to_str().unwrap().to_owned();
+    let model = dir.path().join("model");
+    let out = copre(&["train", "--data", &s(&data), "--out", &s(&model)]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("touch.mcap") && err.contains("t = 3.000 s"),
+        "{err}"
+    );
+    assert!(!model.exists());
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/arx-copre");
+    let copy = dir.path().join("copy");
+    std::fs::create_dir(&copy).unwrap();
+    for f in ["config.json", "weights.safetensors"] {
+        std::fs::copy(Path::new(shipped).join(f), copy.join(f)).unwrap();
+    }
+    let before = std::fs::read(copy.join("config.json")).unwrap();
+    let out = copre(&["calibrate", "--model", &s(&copy), "--data", &s(&labelled)]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("contact_label"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert_eq!(std::fs::read(copy.join("config.json")).unwrap(), before);
 }

@@ -480,6 +480,28 @@ fn allow_nonphysical_loads_a_nonphysical_urdf_on_purpose() {
     let out = copre(&["model", "check", s(&urdf), "--allow-nonphysical"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert!(text(&out.stdout).contains("base_link -> eef_link, 6 joints"));
+    // The CSV import reads the arm's URDF the same way.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let map = root.join("examples/import/arm_map.toml");
+    let csv = root.join("examples/import/arm_log.csv");
+    let out_mcap = dir.path().join("arm.mcap");
+    let import = |extra: &[&str]| {
+        let mut args = vec!["import", "csv", "--map", s(&map), "--urdf", s(&urdf)];
+        args.extend_from_slice(extra);
+        args.extend([s(&csv), "--out", s(&out_mcap)]);
+        copre(&args)
+    };
+    let out = import(&[]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("--allow-nonphysical"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert!(!out_mcap.exists());
+    let out = import(&["--allow-nonphysical"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(out_mcap.is_file());
 }
 
 // ---- interrupted writes ----
