@@ -346,6 +346,7 @@ pub fn run(a: AblateArgs) -> anyhow::Result<ExitCode> {
         },
         methods,
         notes,
+        rate_plot: None,
     };
     crate::report::write_outputs(&out, &mut results)?;
     for m in &results.methods {

@@ -890,6 +890,7 @@ pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
         },
         methods,
         notes: standard_notes(ds),
+        rate_plot: None,
     };
     results.timing.total_secs = start.elapsed().as_secs_f64();
     crate::report::write_outputs(&a.out, &mut results)?;

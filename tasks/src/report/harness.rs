@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::report::results::{
     CalibrationResult, Curve, GammaRecord, GroundTruthResult, MethodResult, PayloadResult, Summary,
-    TrainInfo,
+    TrainInfo, TrialTrace,
 };
 
 /// Bootstrap resamples of every recall CI.
@@ -48,6 +48,61 @@ pub const G1_BUDGET: f64 = 0.01;
 pub const PLOT_SPEED_M_S: f64 = 0.04;
 /// Plot range around t_ref, s.
 pub const PLOT_RANGE_SECS: (f64, f64) = (-1.0, 2.0);
+/// The score-trace plots show from this long before t_ref to this long after the push end, s.
+pub const TRACE_MARGIN_SECS: (f64, f64) = (2.0, 1.0);
+
+/// The unit of a score (and of its threshold γ): `N` for the Jacobian fits' ‖f̂‖, `N·m` for
+/// the L1 norm of the torque residual, `1` for the standardised residual norm and for the
+/// temporal filters' evidence (divided by its 99th percentile on training data).
+pub fn score_unit(aggregation: Aggregation, temporal: Option<TemporalFilter>) -> &'static str {
+    if temporal.is_some_and(|f| f != TemporalFilter::Instantaneous) {
+        return "1";
+    }
+    match aggregation {
+        Aggregation::WeightedJacobian | Aggregation::UnweightedJacobian => "N",
+        Aggregation::L1 => "N·m",
+        Aggregation::StandardizedNorm => "1",
+    }
+}
+
+/// The contact trials whose raw scores the trace plots show: at [`PLOT_SPEED_M_S`], the first
+/// file of each reference sliding resistance.
+pub fn trace_files(ds: &Dataset) -> Vec<String> {
+    let mut picked: Vec<&ContactTrial> = Vec::new();
+    let mut trials: Vec<&ContactTrial> = ds
+        .contact
+        .iter()
+        .filter(|t| (t.speed_m_s - PLOT_SPEED_M_S).abs() < 1e-9)
+        .collect();
+    trials.sort_by(|a, b| a.f_ref_n.total_cmp(&b.f_ref_n).then(a.file.cmp(&b.file)));
+    for t in trials {
+        if picked.last().is_none_or(|p| p.f_ref_n != t.f_ref_n) {
+            picked.push(t);
+        }
+    }
+    picked.into_iter().map(|t| t.file.clone()).collect()
+}
+
+/// The intervals in which `label` says contact, `[start, end]` s (an open one ends at the
+/// last sample).
+pub fn contact_intervals(label: &[(f64, bool)]) -> Vec<[f64; 2]> {
+    let mut out = Vec::new();
+    let mut open: Option<f64> = None;
+    for &(t, on) in label {
+        match (on, open) {
+            (true, None) => open = Some(t),
+            (false, Some(a)) => {
+                out.push([a, t]);
+                open = None;
+            }
+            _ => {}
+        }
+    }
+    if let (Some(a), Some((t, _))) = (open, label.last()) {
+        out.push([a, *t]);
+    }
+    out
+}
 
 /// A contact trial to evaluate.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -589,6 +644,8 @@ pub struct SeedEval {
     pub fa_t: [(f64, f64); 2],
     /// FA_t of the payload runs per calibration: (payload kg, FA_t), pooled over splits.
     pub payload_fa_t: [Vec<(f64, f64)>; 2],
+    /// The raw scores of the [`trace_files`] trials.
+    pub traces: Vec<TrialTrace>,
 }
 
 /// The payload masses of the data's payload-change runs, kg, ascending.
@@ -682,6 +739,8 @@ pub fn evaluate_seed(
     let mut evals: [Vec<Evaluation>; 2] = [Vec::new(), Vec::new()];
     let mut held: [(Vec<ScoreSeries>, Vec<ScoreSeries>); 2] = Default::default();
     let mut payload_held: [Vec<(f64, ScoreSeries)>; 2] = Default::default();
+    let mut traces = Vec::new();
+    let trace_set = trace_files(ds);
     for split in &ds.splits {
         let g_t =
             calibrate_threshold(&[set(&split.cal_task)], rule, confirm).max(f64::MIN_POSITIVE);
@@ -695,6 +754,40 @@ pub fn evaluate_seed(
             gamma_br: g_br,
             gamma_b: g_b,
         });
+        for &i in &split.contact {
+            let t = &ds.contact[i];
+            let Some(s) = scored.get(&t.file).filter(|_| trace_set.contains(&t.file)) else {
+                continue;
+            };
+            let window = ds.window(t, g1_secs);
+            let (from, to) = (
+                t.t_ref_secs - TRACE_MARGIN_SECS.0,
+                t.push_end_secs + TRACE_MARGIN_SECS.1,
+            );
+            let keep: Vec<usize> = (0..s.series.t_secs.len())
+                .filter(|&k| (from..=to).contains(&s.series.t_secs[k]))
+                .collect();
+            traces.push(TrialTrace {
+                file: t.file.clone(),
+                level_n: t.f_ref_n,
+                speed_m_s: t.speed_m_s,
+                seed,
+                fold: split.fold,
+                t_secs: keep.iter().map(|&k| s.series.t_secs[k]).collect(),
+                score: keep.iter().map(|&k| s.series.score[k]).collect(),
+                gamma_t: g_t,
+                gamma_b: g_b,
+                t_ref_secs: t.t_ref_secs,
+                push_end_secs: t.push_end_secs,
+                contact_secs: ds
+                    .truth
+                    .get(&t.file)
+                    .map(|gt| contact_intervals(&gt.contact_label))
+                    .unwrap_or_default(),
+                detected_task_secs: detection_in_window(&s.series, g_t, confirm.k, window),
+                detected_combined_secs: detection_in_window(&s.series, g_b, confirm.k, window),
+            });
+        }
         for (c, gamma) in [g_t, g_b].into_iter().enumerate() {
             for f in &split.heldout_task {
                 if let Some(s) = scored.get(f) {
@@ -784,6 +877,7 @@ pub fn evaluate_seed(
         fa_t: [fa(0), fa(1)],
         payload_fa_t: [payload_fa(0), payload_fa(1)],
         evals,
+        traces,
     }
 }
 
@@ -917,6 +1011,16 @@ pub fn summarise(
         calibrations,
         plot: None,
         curves,
+        rule: variant
+            .rule
+            .unwrap_or_else(|| ds.default_rule())
+            .to_string(),
+        score_unit: String::new(),
+        traces: per_seed
+            .first()
+            .map(|s| s.traces.clone())
+            .unwrap_or_default(),
+        trace_plot: None,
     }
 }
 
@@ -942,6 +1046,7 @@ pub fn run_variants(
         };
         let mut per_seed = Vec::new();
         let mut training = Vec::new();
+        let mut unit = "";
         for (si, &seed) in v_seeds.iter().enumerate() {
             let step = format!(
                 "[{}/{total}] {} seed {seed} ({}/{})",
@@ -963,6 +1068,7 @@ pub fn run_variants(
             training.push(trained.info.clone());
             let t0 = Instant::now();
             let aggregation = v.aggregation.unwrap_or(trained.artifact.config.aggregation);
+            unit = score_unit(aggregation, v.temporal);
             let scored = match v.temporal {
                 Some(filter) => {
                     // The filter's normalisation comes from the training runs, as the paper's.
@@ -981,7 +1087,9 @@ pub fn run_variants(
             eval_secs += dt;
             eprintln!("{step} scored and evaluated in {dt:.1} s");
         }
-        results.push(summarise(ds, v, &v_seeds, training, &per_seed));
+        let mut r = summarise(ds, v, &v_seeds, training, &per_seed);
+        r.score_unit = unit.to_owned();
+        results.push(r);
     }
     Ok((results, train_secs, eval_secs))
 }

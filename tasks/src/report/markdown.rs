@@ -297,35 +297,69 @@ pub fn render(r: &Results) -> String {
     let _ = writeln!(s, "## Thresholds\n");
     let _ = writeln!(
         s,
+        "In each method's score unit: N for an equivalent end-effector force ‖f̂‖, N·m for a \
+         torque-residual norm, none for a dimensionless score.\n"
+    );
+    let _ = writeln!(
+        s,
         "| method | seed | fold | γ_T | γ_br | γ_B |\n|---|---:|---:|---:|---:|---:|"
     );
     for m in &r.methods {
+        let u = |v: f64| match m.score_unit.as_str() {
+            "" | "1" => format!("{v:.4}"),
+            unit => format!("{v:.4} {unit}"),
+        };
         for g in &m.gammas {
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {:.4} | {:.4} | {:.4} |",
+                "| {} | {} | {} | {} | {} | {} |",
                 m.label,
                 g.seed,
                 g.fold.map_or_else(|| "–".to_owned(), |f| f.to_string()),
-                g.gamma_t,
-                g.gamma_br,
-                g.gamma_b
+                u(g.gamma_t),
+                u(g.gamma_br),
+                u(g.gamma_b)
             );
         }
     }
     let _ = writeln!(s);
 
     let _ = writeln!(s, "## Plots\n");
+    if let Some(p) = &r.rate_plot {
+        let _ = writeln!(
+            s,
+            "**Detection rate against sliding resistance** (`{p}`, the paper's main figure): \
+             one line per method, the task-matched calibration on the left and the combined one \
+             on the right; the dotted line is the 90 % of F90.\n\n![detection rate]({p})\n"
+        );
+    }
     let _ = writeln!(
         s,
-        "Threshold-normalised score s/γ against time from t_ref (s), trials at 0.04 m/s: mean \
-         line and 10–90 % band over trials and seeds; orange: task-matched γ_T, blue: combined \
-         γ_B; dashed black: threshold 1; grid every 0.5 s and every unit of s/γ, the dark vertical \
-         line is t_ref. One panel per reference sliding resistance (labelled in N).\n"
+        "**Score around contact** (`plots/METHOD.png`): the threshold-normalised score s/γ \
+         against time from t_ref (s), trials at {} m/s, one panel per reference sliding \
+         resistance: mean line and 10–90 % band over trials and seeds; orange (solid): \
+         task-matched γ_T, blue (dashed): combined γ_B, so where γ_B = γ_T the blue line lies \
+         dashed on the orange one; dashed black: the threshold s/γ = 1. Every method's plot has \
+         the same y range.\n\n**Score traces** (`plots/traces_METHOD.png`): the raw score, in \
+         the method's unit, of one contact trial per stack (first seed), with γ_T and γ_B, the \
+         engine's contact intervals shaded and the confirmations marked. Methods whose scores \
+         share a unit share the y range.\n",
+        super::harness::PLOT_SPEED_M_S
     );
     for m in &r.methods {
         if let Some(p) = &m.plot {
-            let _ = writeln!(s, "**{}** (`{p}`)\n\n![{}]({p})\n", m.label, m.name);
+            let _ = writeln!(
+                s,
+                "**{}**: score around contact (`{p}`)\n\n![{} score around contact]({p})\n",
+                m.label, m.label
+            );
+        }
+        if let Some(p) = &m.trace_plot {
+            let _ = writeln!(
+                s,
+                "**{}**: score traces (`{p}`)\n\n![{} score traces]({p})\n",
+                m.label, m.label
+            );
         }
     }
 

@@ -1,277 +1,805 @@
-//! The paper-style score plots as PNG: one image per method, one panel per reference sliding
-//! resistance, the threshold-normalised score against time around t_ref (mean line and
-//! 10–90 % band over trials and seeds), task-matched calibration in orange and combined in
-//! blue, the threshold 1 dashed.
+//! The benchmark's PNG figures, drawn with plotters and a font compiled into the binary.
 //!
-//! The pixels are drawn here and encoded by the `png` crate. A plotting library would need a
-//! system font (or a font file shipped in the repository) for its text, which a fresh machine
-//! may lack; the few labels a panel needs (its level, tick values) come from the small bitmap
-//! font in [`super::font`], and the legend is in `report.md`.
+//! A figure is first described as plain data ([`Figure`]: a title, panels with their axes and
+//! series, one legend for the figure), built by the functions of [`super::figures`]; then
+//! [`render`] draws it. The split keeps what a figure shows testable without reading pixels,
+//! and every figure drawn the same way: a title naming the robot, the method and the
+//! calibration, axes with units, a legend below the panels.
+//!
+//! Text goes through plotters' `ab_glyph` backend with Ubuntu Light from
+//! `epaint_default_fonts` (egui's font crate, Ubuntu Font Licence 1.0), registered once as
+//! `sans-serif`: no system font or font file is read at run time. The pixels are encoded by the
+//! `png` crate (plotters' own encoder would build a second `image` crate beside rerun's).
 
 use std::path::Path;
+use std::sync::OnceLock;
 
 use anyhow::Context as _;
+use plotters::coord::Shift;
+use plotters::element::{DashedPathElement, PathElement};
+use plotters::prelude::*;
 
-use super::font;
-use super::results::Curve;
-
-/// Task-matched calibration (the paper's orange).
+/// Task-matched calibration γ_T (the paper's orange).
 pub const ORANGE: [u8; 3] = [213, 94, 0];
-/// Combined calibration (the paper's blue).
-pub const BLUE: [u8; 3] = [43, 108, 176];
+/// Combined calibration γ_B (the paper's blue).
+pub const BLUE: [u8; 3] = [0, 114, 178];
+/// Thresholds, frames, text.
+pub const BLACK3: [u8; 3] = [0, 0, 0];
+/// Ground-truth contact spans.
+pub const GREY: [u8; 3] = [150, 150, 150];
+/// One colour per method in figures that compare methods (Okabe–Ito, colour-blind safe).
+pub const METHOD_COLORS: [[u8; 3]; 6] = [
+    [0, 114, 178],
+    [213, 94, 0],
+    [0, 158, 115],
+    [204, 121, 167],
+    [230, 159, 0],
+    [86, 180, 233],
+];
 
-const PANEL_W: usize = 300;
-const PANEL_H: usize = 230;
-const MARGIN_L: usize = 34;
-const MARGIN_T: usize = 26;
-const MARGIN_B: usize = 24;
-const GAP: usize = 12;
+/// The family the font is registered under.
+const FONT: &str = "sans-serif";
+/// Title text height, px.
+const TITLE_PX: u32 = 22;
+/// Panel caption height, px.
+const CAPTION_PX: u32 = 18;
+/// Axis title height, px.
+const AXIS_PX: u32 = 16;
+/// Tick label height, px.
+const TICK_PX: u32 = 14;
+/// Legend text height, px.
+const LEGEND_PX: u32 = 16;
+/// One legend row, px.
+const LEGEND_ROW_PX: u32 = 26;
 
-/// An RGB image.
-struct Canvas {
-    w: usize,
-    h: usize,
-    px: Vec<u8>,
+/// How a line is stroked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dash {
+    /// Solid.
+    Solid,
+    /// Long dashes (8 px on, 5 off).
+    Dashed,
+    /// Short dots (2 px on, 4 off).
+    Dotted,
+    /// Dash–dot-like long gaps (12 px on, 4 off).
+    Long,
 }
 
-impl Canvas {
-    fn new(w: usize, h: usize) -> Self {
-        Self {
-            w,
-            h,
-            px: vec![255; w * h * 3],
+impl Dash {
+    /// (on, off) in pixels, `None` for solid.
+    fn pattern(self) -> Option<(u32, u32)> {
+        match self {
+            Self::Solid => None,
+            Self::Dashed => Some((8, 5)),
+            Self::Dotted => Some((2, 4)),
+            Self::Long => Some((14, 4)),
         }
     }
+}
 
-    /// Blends `c` over the pixel with opacity `a` (0..1).
-    fn blend(&mut self, x: i64, y: i64, c: [u8; 3], a: f64) {
-        if x < 0 || y < 0 || x as usize >= self.w || y as usize >= self.h {
-            return;
-        }
-        let i = (y as usize * self.w + x as usize) * 3;
-        for (p, ck) in self.px[i..i + 3].iter_mut().zip(c) {
-            let old = f64::from(*p);
-            *p = (old + (f64::from(ck) - old) * a).round() as u8;
+/// A marker shape.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Marker {
+    /// A filled circle.
+    Circle,
+    /// A filled triangle.
+    Triangle,
+    /// A cross.
+    Cross,
+    /// A filled square.
+    Square,
+}
+
+/// What a panel draws, in data coordinates. `label` puts the item in the figure's legend
+/// (items with equal labels share one entry).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Item {
+    /// A polyline; NaN coordinates break it.
+    Line {
+        /// Legend text.
+        label: Option<String>,
+        /// Points (x, y).
+        points: Vec<(f64, f64)>,
+        /// RGB.
+        color: [u8; 3],
+        /// Stroke width, px.
+        width: u32,
+        /// Stroke.
+        dash: Dash,
+        /// Markers at the points.
+        marker: Option<Marker>,
+    },
+    /// A filled band between `lo` and `hi` over `x`; NaN breaks it.
+    Band {
+        /// Legend text.
+        label: Option<String>,
+        /// Abscissae.
+        x: Vec<f64>,
+        /// Lower edge.
+        lo: Vec<f64>,
+        /// Upper edge.
+        hi: Vec<f64>,
+        /// RGB.
+        color: [u8; 3],
+        /// Opacity 0..1.
+        alpha: f64,
+    },
+    /// A horizontal line across the panel.
+    HLine {
+        /// Legend text.
+        label: Option<String>,
+        /// Ordinate.
+        y: f64,
+        /// RGB.
+        color: [u8; 3],
+        /// Stroke width, px.
+        width: u32,
+        /// Stroke.
+        dash: Dash,
+    },
+    /// A vertical line across the panel.
+    VLine {
+        /// Legend text.
+        label: Option<String>,
+        /// Abscissa.
+        x: f64,
+        /// RGB.
+        color: [u8; 3],
+        /// Stroke.
+        dash: Dash,
+    },
+    /// Shaded x intervals over the panel's height.
+    Spans {
+        /// Legend text.
+        label: Option<String>,
+        /// `[start, end]`.
+        spans: Vec<[f64; 2]>,
+        /// RGB.
+        color: [u8; 3],
+        /// Opacity 0..1.
+        alpha: f64,
+    },
+    /// Markers without a line.
+    Points {
+        /// Legend text.
+        label: Option<String>,
+        /// Points (x, y).
+        points: Vec<(f64, f64)>,
+        /// RGB.
+        color: [u8; 3],
+        /// Shape.
+        marker: Marker,
+    },
+}
+
+impl Item {
+    /// Its legend text.
+    pub fn label(&self) -> Option<&str> {
+        match self {
+            Self::Line { label, .. }
+            | Self::Band { label, .. }
+            | Self::HLine { label, .. }
+            | Self::VLine { label, .. }
+            | Self::Spans { label, .. }
+            | Self::Points { label, .. } => label.as_deref(),
         }
     }
+}
 
-    fn hline(&mut self, x0: i64, x1: i64, y: i64, c: [u8; 3], dash: Option<(i64, i64)>) {
-        for x in x0..=x1 {
-            if dash.is_none_or(|(on, off)| (x - x0).rem_euclid(on + off) < on) {
-                self.blend(x, y, c, 1.0);
+/// One set of axes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Panel {
+    /// Text above the axes.
+    pub caption: String,
+    /// X axis title with its unit.
+    pub x_label: String,
+    /// Y axis title with its unit.
+    pub y_label: String,
+    /// X range.
+    pub x_range: (f64, f64),
+    /// Y range.
+    pub y_range: (f64, f64),
+    /// What it draws, in order (later on top).
+    pub items: Vec<Item>,
+}
+
+/// A whole figure: title lines, panels on a grid, one legend.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Figure {
+    /// Title lines (the first larger).
+    pub title: Vec<String>,
+    /// Panels, row by row.
+    pub panels: Vec<Panel>,
+    /// Panels per row.
+    pub cols: usize,
+    /// Size of one panel, px.
+    pub panel_px: (u32, u32),
+}
+
+impl Figure {
+    /// The legend entries: the first item of each distinct label, in drawing order.
+    pub fn legend(&self) -> Vec<&Item> {
+        let mut seen: Vec<&str> = Vec::new();
+        let mut out = Vec::new();
+        for item in self.panels.iter().flat_map(|p| &p.items) {
+            if let Some(l) = item.label()
+                && !seen.contains(&l)
+            {
+                seen.push(l);
+                out.push(item);
             }
         }
+        out
     }
 
-    fn vline(&mut self, x: i64, y0: i64, y1: i64, c: [u8; 3]) {
-        for y in y0.min(y1)..=y0.max(y1) {
-            self.blend(x, y, c, 1.0);
-        }
+    /// Rows of the panel grid.
+    fn rows(&self) -> usize {
+        self.panels.len().div_ceil(self.cols.max(1)).max(1)
     }
 
-    /// A line of width `w` pixels from (x0, y0) to (x1, y1).
-    fn line(&mut self, p0: (f64, f64), p1: (f64, f64), c: [u8; 3], w: i64) {
-        let n = ((p1.0 - p0.0).abs().max((p1.1 - p0.1).abs()).ceil() as usize).max(1);
-        for i in 0..=n {
-            let s = i as f64 / n as f64;
-            let x = (p0.0 + (p1.0 - p0.0) * s).round() as i64;
-            let y = (p0.1 + (p1.1 - p0.1) * s).round() as i64;
-            for dx in 0..w {
-                for dy in 0..w {
-                    self.blend(x + dx - w / 2, y + dy - w / 2, c, 1.0);
-                }
+    /// Where everything goes: the image size, the title wrapped to it, each legend entry's
+    /// position in the legend strip.
+    fn layout(&self) -> Layout {
+        let cols = self.cols.clamp(1, self.panels.len().max(1)) as u32;
+        let w = cols * self.panel_px.0 + 20;
+        let mut title = Vec::new();
+        for (i, line) in self.title.iter().enumerate() {
+            let px = if i == 0 { TITLE_PX } else { AXIS_PX };
+            for part in wrap(line, px, w.saturating_sub(24)) {
+                title.push((part, px));
             }
         }
+        let title_h = 12 + title.iter().map(|(_, px)| px + 8).sum::<u32>();
+        // Legend entries packed left to right, a new row when the next one does not fit.
+        let mut legend = Vec::new();
+        let (mut x, mut row) = (16u32, 0u32);
+        for item in self.legend() {
+            let need = 44 + text_width(item.label().unwrap_or_default(), LEGEND_PX) + 28;
+            if x > 16 && x + need > w {
+                x = 16;
+                row += 1;
+            }
+            legend.push((x as i32, (12 + row * LEGEND_ROW_PX) as i32));
+            x += need;
+        }
+        let legend_h = if legend.is_empty() {
+            8
+        } else {
+            (row + 1) * LEGEND_ROW_PX + 12
+        };
+        let h = title_h + self.rows() as u32 * self.panel_px.1 + legend_h;
+        Layout {
+            size: (w, h),
+            title,
+            title_h,
+            legend,
+        }
     }
 
-    fn text(&mut self, x: i64, y: i64, s: &str, c: [u8; 3], scale: i64) {
-        let mut cx = x;
-        for ch in s.chars() {
-            if let Some(rows) = font::glyph(ch) {
-                for (r, bits) in rows.iter().enumerate() {
-                    for col in 0..5 {
-                        if bits & (1 << (4 - col)) != 0 {
-                            for dx in 0..scale {
-                                for dy in 0..scale {
-                                    self.blend(
-                                        cx + col * scale + dx,
-                                        y + r as i64 * scale + dy,
-                                        c,
-                                        1.0,
-                                    );
-                                }
-                            }
-                        }
+    /// Pixel size of the image.
+    pub fn size(&self) -> (u32, u32) {
+        self.layout().size
+    }
+}
+
+/// A figure's computed placement.
+struct Layout {
+    size: (u32, u32),
+    /// Title lines after wrapping, with their text heights.
+    title: Vec<(String, u32)>,
+    title_h: u32,
+    /// Top-left of each legend entry (in [`Figure::legend`] order) in the legend strip.
+    legend: Vec<(i32, i32)>,
+}
+
+/// The width of `text` at `px`, from the font (an estimate if the font is unavailable).
+fn text_width(text: &str, px: u32) -> u32 {
+    if ensure_font().is_ok()
+        && let Ok((w, _)) = (FONT, px).into_font().box_size(text)
+    {
+        return w;
+    }
+    text.chars().count() as u32 * px / 2
+}
+
+/// `text` broken at spaces into lines no wider than `max_px` at `px`.
+fn wrap(text: &str, px: u32, max_px: u32) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut current = String::new();
+    for word in text.split(' ') {
+        let candidate = if current.is_empty() {
+            word.to_owned()
+        } else {
+            format!("{current} {word}")
+        };
+        if !current.is_empty() && text_width(&candidate, px) > max_px {
+            lines.push(std::mem::take(&mut current));
+            current = word.to_owned();
+        } else {
+            current = candidate;
+        }
+    }
+    lines.push(current);
+    lines
+}
+
+fn rgb(c: [u8; 3]) -> RGBColor {
+    RGBColor(c[0], c[1], c[2])
+}
+
+/// Registers the compiled-in font once. Plotters' text calls panic without a font, so every
+/// figure goes through here first.
+fn ensure_font() -> anyhow::Result<()> {
+    static REGISTERED: OnceLock<bool> = OnceLock::new();
+    let ok = *REGISTERED.get_or_init(|| {
+        plotters::style::register_font(FONT, FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT)
+            .is_ok()
+    });
+    anyhow::ensure!(ok, "the plots' built-in font could not be read");
+    Ok(())
+}
+
+fn plot_err<E: std::fmt::Display>(e: E) -> anyhow::Error {
+    anyhow::anyhow!("drawing a plot: {e}")
+}
+
+/// Tick labels with as many decimals as the tick spacing needs.
+fn tick_text(v: f64, span: f64) -> String {
+    let decimals = if span >= 20.0 {
+        0
+    } else if span >= 2.0 {
+        1
+    } else if span >= 0.2 {
+        2
+    } else {
+        3
+    };
+    let s = format!("{v:.decimals$}");
+    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
+        s[1..].to_owned()
+    } else {
+        s
+    }
+}
+
+/// The finite stretches of a polyline.
+fn segments(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for &(x, y) in points {
+        if x.is_finite() && y.is_finite() {
+            if let Some(last) = out.last_mut() {
+                last.push((x, y));
+            }
+        } else if out.last().is_some_and(|l| !l.is_empty()) {
+            out.push(Vec::new());
+        }
+    }
+    out.retain(|s| !s.is_empty());
+    out
+}
+
+fn stroke(color: [u8; 3], width: u32) -> ShapeStyle {
+    ShapeStyle {
+        color: rgb(color).to_rgba(),
+        filled: false,
+        stroke_width: width,
+    }
+}
+
+fn draw_panel(area: &DrawingArea<BitMapBackend<'_>, Shift>, p: &Panel) -> anyhow::Result<()> {
+    let (x0, x1) = p.x_range;
+    let (y0, y1) = p.y_range;
+    let mut chart = ChartBuilder::on(area)
+        .caption(&p.caption, (FONT, CAPTION_PX))
+        .margin(10)
+        .x_label_area_size(44)
+        .y_label_area_size(62)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(plot_err)?;
+    let (xs, ys) = (x1 - x0, y1 - y0);
+    let x_fmt = move |v: &f64| tick_text(*v, xs);
+    let y_fmt = move |v: &f64| tick_text(*v, ys);
+    chart
+        .configure_mesh()
+        .x_desc(&p.x_label)
+        .y_desc(&p.y_label)
+        .axis_desc_style((FONT, AXIS_PX))
+        .label_style((FONT, TICK_PX))
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
+        .x_labels(8)
+        .y_labels(6)
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .draw()
+        .map_err(plot_err)?;
+    let clamp_y = |y: f64| y.clamp(y0, y1);
+    for item in &p.items {
+        match item {
+            Item::Spans {
+                spans,
+                color,
+                alpha,
+                ..
+            } => {
+                let style = rgb(*color).mix(*alpha).filled();
+                chart
+                    .draw_series(spans.iter().filter_map(|[a, b]| {
+                        let (a, b) = (a.max(x0), b.min(x1));
+                        (a < b).then(|| Rectangle::new([(a, y0), (b, y1)], style))
+                    }))
+                    .map_err(plot_err)?;
+            }
+            Item::Band {
+                x,
+                lo,
+                hi,
+                color,
+                alpha,
+                ..
+            } => {
+                let style = rgb(*color).mix(*alpha).filled();
+                let pts: Vec<(f64, f64, f64)> = x
+                    .iter()
+                    .zip(lo)
+                    .zip(hi)
+                    .map(|((x, l), h)| (*x, *l, *h))
+                    .collect();
+                let mut run: Vec<(f64, f64, f64)> = Vec::new();
+                let mut polys = Vec::new();
+                for p in pts.iter().chain(std::iter::once(&(f64::NAN, 0.0, 0.0))) {
+                    if p.0.is_finite() && p.1.is_finite() && p.2.is_finite() {
+                        run.push(*p);
+                    } else if run.len() >= 2 {
+                        let mut poly: Vec<(f64, f64)> =
+                            run.iter().map(|(x, _, h)| (*x, clamp_y(*h))).collect();
+                        poly.extend(run.iter().rev().map(|(x, l, _)| (*x, clamp_y(*l))));
+                        polys.push(poly);
+                        run.clear();
+                    } else {
+                        run.clear();
                     }
                 }
+                chart
+                    .draw_series(polys.into_iter().map(|poly| Polygon::new(poly, style)))
+                    .map_err(plot_err)?;
             }
-            cx += 6 * scale;
+            Item::Line {
+                points,
+                color,
+                width,
+                dash,
+                marker,
+                ..
+            } => {
+                let clipped: Vec<(f64, f64)> =
+                    points.iter().map(|(x, y)| (*x, clamp_y(*y))).collect();
+                for seg in segments(&clipped) {
+                    draw_line(&mut chart, seg, *color, *width, *dash)?;
+                }
+                if let Some(m) = marker {
+                    draw_markers(&mut chart, &clipped, *color, *m)?;
+                }
+            }
+            Item::HLine {
+                y,
+                color,
+                width,
+                dash,
+                ..
+            } => {
+                if (y0..=y1).contains(y) {
+                    draw_line(&mut chart, vec![(x0, *y), (x1, *y)], *color, *width, *dash)?;
+                }
+            }
+            Item::VLine { x, color, dash, .. } => {
+                if (x0..=x1).contains(x) {
+                    draw_line(&mut chart, vec![(*x, y0), (*x, y1)], *color, 1, *dash)?;
+                }
+            }
+            Item::Points {
+                points,
+                color,
+                marker,
+                ..
+            } => {
+                let clipped: Vec<(f64, f64)> =
+                    points.iter().map(|(x, y)| (*x, clamp_y(*y))).collect();
+                draw_markers(&mut chart, &clipped, *color, *marker)?;
+            }
         }
     }
+    Ok(())
+}
 
-    fn save(&self, path: &Path) -> anyhow::Result<()> {
-        let tmp = path.with_extension("png.tmp");
-        let file =
-            std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-        let mut enc =
-            png::Encoder::new(std::io::BufWriter::new(file), self.w as u32, self.h as u32);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut writer = enc
-            .write_header()
-            .with_context(|| format!("writing {}", tmp.display()))?;
-        writer
-            .write_image_data(&self.px)
-            .with_context(|| format!("writing {}", tmp.display()))?;
-        writer
-            .finish()
-            .with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+fn draw_line(
+    chart: &mut Chart<'_, '_>,
+    points: Vec<(f64, f64)>,
+    color: [u8; 3],
+    width: u32,
+    dash: Dash,
+) -> anyhow::Result<()> {
+    let style = stroke(color, width);
+    match dash.pattern() {
+        None => {
+            chart
+                .draw_series(LineSeries::new(points, style))
+                .map_err(plot_err)?;
+        }
+        Some((on, off)) => {
+            chart
+                .draw_series(DashedLineSeries::new(points, on, off, style))
+                .map_err(plot_err)?;
+        }
     }
+    Ok(())
 }
 
-/// The y range of a set of curves: 0 to a whole number of units covering the 90 % bands
-/// (at least 2, at most 10).
-fn y_max(curves: &[Curve]) -> f64 {
-    let top = curves
+fn draw_markers(
+    chart: &mut Chart<'_, '_>,
+    points: &[(f64, f64)],
+    color: [u8; 3],
+    marker: Marker,
+) -> anyhow::Result<()> {
+    let c = rgb(color);
+    let finite = points
         .iter()
-        .flat_map(|c| c.p90.iter())
         .copied()
-        .filter(|v| v.is_finite())
-        .fold(0.0, f64::max);
-    (top * 1.05).ceil().clamp(2.0, 10.0)
+        .filter(|(x, y)| x.is_finite() && y.is_finite());
+    match marker {
+        Marker::Circle => chart
+            .draw_series(finite.map(|p| Circle::new(p, 4, c.filled())))
+            .map(|_| ()),
+        Marker::Triangle => chart
+            .draw_series(finite.map(|p| TriangleMarker::new(p, 6, c.filled())))
+            .map(|_| ()),
+        Marker::Cross => chart
+            .draw_series(finite.map(|p| Cross::new(p, 5, c.stroke_width(2))))
+            .map(|_| ()),
+        Marker::Square => chart
+            .draw_series(
+                finite
+                    .map(|p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], c.filled())),
+            )
+            .map(|_| ()),
+    }
+    .map_err(plot_err)
 }
 
-/// Draws the curves of one method (calibrations `task` and `combined`, one panel per level)
-/// into `path`. Returns the y range used (for the report's legend).
+/// Draws one legend entry's sample at (x, y) (the sample's left middle), 36 px wide.
+fn legend_sample(
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    item: &Item,
+    (x, y): (i32, i32),
+) -> anyhow::Result<()> {
+    let line = |color: [u8; 3], width: u32, dash: Dash| -> anyhow::Result<()> {
+        let pts = vec![(x, y), (x + 36, y)];
+        let style = stroke(color, width);
+        match dash.pattern() {
+            None => area.draw(&PathElement::new(pts, style)),
+            Some((on, off)) => area.draw(&DashedPathElement::new(pts, on, off, style)),
+        }
+        .map_err(plot_err)
+    };
+    let marker = |color: [u8; 3], m: Marker, at: (i32, i32)| -> anyhow::Result<()> {
+        let c = rgb(color);
+        match m {
+            Marker::Circle => area.draw(&Circle::new(at, 4, c.filled())),
+            Marker::Triangle => area.draw(&TriangleMarker::new(at, 6, c.filled())),
+            Marker::Cross => area.draw(&Cross::new(at, 5, c.stroke_width(2))),
+            Marker::Square => area.draw(&Rectangle::new(
+                [(at.0 - 4, at.1 - 4), (at.0 + 4, at.1 + 4)],
+                c.filled(),
+            )),
+        }
+        .map_err(plot_err)
+    };
+    match item {
+        Item::Line {
+            color,
+            width,
+            dash,
+            marker: m,
+            ..
+        } => {
+            line(*color, *width, *dash)?;
+            if let Some(m) = m {
+                marker(*color, *m, (x + 18, y))?;
+            }
+        }
+        Item::HLine {
+            color, width, dash, ..
+        } => line(*color, *width, *dash)?,
+        Item::VLine { color, dash, .. } => line(*color, 1, *dash)?,
+        Item::Band { color, alpha, .. } | Item::Spans { color, alpha, .. } => area
+            .draw(&Rectangle::new(
+                [(x, y - 7), (x + 36, y + 7)],
+                rgb(*color).mix(*alpha).filled(),
+            ))
+            .map_err(plot_err)?,
+        Item::Points {
+            color, marker: m, ..
+        } => marker(*color, *m, (x + 18, y))?,
+    }
+    Ok(())
+}
+
+/// Draws `fig` into an RGB buffer (row-major, 3 bytes a pixel) of [`Figure::size`].
 ///
 /// # Errors
-/// I/O errors writing the file.
-pub fn draw_method(path: &Path, curves: &[Curve]) -> anyhow::Result<f64> {
-    let mut levels: Vec<f64> = curves.iter().map(|c| c.level).collect();
-    levels.sort_by(f64::total_cmp);
-    levels.dedup();
-    let panels = levels.len().max(1);
-    let w = panels * (MARGIN_L + PANEL_W) + (panels - 1) * GAP + 8;
-    let h = MARGIN_T + PANEL_H + MARGIN_B;
-    let mut cv = Canvas::new(w, h);
-    let ymax = y_max(curves);
-    let grey = [200, 200, 200];
-    let dark = [60, 60, 60];
-    for (p, level) in levels.iter().enumerate() {
-        let x0 = (p * (MARGIN_L + PANEL_W + GAP) + MARGIN_L) as i64;
-        let y0 = MARGIN_T as i64;
-        let (pw, ph) = (PANEL_W as i64, PANEL_H as i64);
-        let (ta, tb) = super::harness::PLOT_RANGE_SECS;
-        let xs = |t: f64| x0 as f64 + (t - ta) / (tb - ta) * pw as f64;
-        let ys = |v: f64| y0 as f64 + ph as f64 - v.clamp(0.0, ymax) / ymax * ph as f64;
-        // Grid: every 0.5 s and every unit; t_ref (t = 0) darker.
-        let mut t = ta;
-        while t <= tb + 1e-9 {
-            let x = xs(t).round() as i64;
-            cv.vline(x, y0, y0 + ph, if t.abs() < 1e-9 { dark } else { grey });
-            if (t - t.round()).abs() < 1e-9 {
-                let label = format!("{}", t.round() as i64);
-                cv.text(x - 6 * label.len() as i64, y0 + ph + 6, &label, dark, 2);
-            }
-            t += 0.5;
+/// A figure plotters cannot draw (an empty range, say).
+pub fn render(fig: &Figure) -> anyhow::Result<Vec<u8>> {
+    ensure_font()?;
+    let layout = fig.layout();
+    let (w, h) = layout.size;
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let (top, rest) = root.split_vertically(layout.title_h);
+        let mut y = 10;
+        for (line, px) in &layout.title {
+            top.draw(&Text::new(
+                line.as_str(),
+                (12, y),
+                TextStyle::from((FONT, *px).into_font()).color(&BLACK),
+            ))
+            .map_err(plot_err)?;
+            y += (*px + 8) as i32;
         }
-        let mut v = 0.0;
-        while v <= ymax + 1e-9 {
-            let y = ys(v).round() as i64;
-            cv.hline(x0, x0 + pw, y, grey, None);
-            let label = format!("{}", v as i64);
-            cv.text(x0 - 6 - 12 * label.len() as i64, y - 7, &label, dark, 2);
-            v += 1.0;
+        let grid_h = fig.rows() as u32 * fig.panel_px.1;
+        let (grid, legend) = rest.split_vertically(grid_h);
+        let cols = fig.cols.clamp(1, fig.panels.len().max(1));
+        let cells = grid.split_evenly((fig.rows(), cols));
+        for (panel, cell) in fig.panels.iter().zip(&cells) {
+            draw_panel(cell, panel)?;
         }
-        // Bands, then mean lines, task first so that combined lies on top.
-        for (name, color) in [("task", ORANGE), ("combined", BLUE)] {
-            let Some(c) = curves
-                .iter()
-                .find(|c| c.calibration == name && c.level == *level)
-            else {
-                continue;
-            };
-            for i in 0..c.t_rel_secs.len() {
-                let (lo, hi) = (c.p10[i], c.p90[i]);
-                if !(lo.is_finite() && hi.is_finite()) {
-                    continue;
-                }
-                let xa = xs(c.t_rel_secs[i]);
-                let xb = c.t_rel_secs.get(i + 1).map_or(xa + 1.0, |t| xs(*t));
-                for x in xa.round() as i64..xb.round().max(xa.round() + 1.0) as i64 {
-                    for y in ys(hi).round() as i64..=ys(lo).round() as i64 {
-                        cv.blend(x, y, color, 0.22);
-                    }
-                }
-            }
+        for (item, &(x, y)) in fig.legend().into_iter().zip(&layout.legend) {
+            legend_sample(&legend, item, (x, y))?;
+            legend
+                .draw(&Text::new(
+                    item.label().unwrap_or_default(),
+                    (x + 44, y - 9),
+                    TextStyle::from((FONT, LEGEND_PX).into_font()).color(&BLACK),
+                ))
+                .map_err(plot_err)?;
         }
-        for (name, color) in [("task", ORANGE), ("combined", BLUE)] {
-            let Some(c) = curves
-                .iter()
-                .find(|c| c.calibration == name && c.level == *level)
-            else {
-                continue;
-            };
-            for i in 1..c.t_rel_secs.len() {
-                let (a, b) = (c.mean[i - 1], c.mean[i]);
-                if a.is_finite() && b.is_finite() {
-                    cv.line(
-                        (xs(c.t_rel_secs[i - 1]), ys(a)),
-                        (xs(c.t_rel_secs[i]), ys(b)),
-                        color,
-                        2,
-                    );
-                }
-            }
-        }
-        // Threshold 1, dashed black; the frame; the level.
-        cv.hline(x0, x0 + pw, ys(1.0).round() as i64, [0, 0, 0], Some((6, 4)));
-        cv.hline(x0, x0 + pw, y0, dark, None);
-        cv.hline(x0, x0 + pw, y0 + ph, dark, None);
-        cv.vline(x0, y0, y0 + ph, dark);
-        cv.vline(x0 + pw, y0, y0 + ph, dark);
-        cv.text(x0 + 4, 5, &format!("{level} N"), [0, 0, 0], 2);
+        root.present().map_err(plot_err)?;
     }
-    cv.save(path)?;
-    Ok(ymax)
+    Ok(buf)
+}
+
+/// Encodes an RGB buffer as PNG bytes.
+///
+/// # Errors
+/// Encoder errors (a buffer of the wrong size).
+pub fn encode_png(w: u32, h: u32, rgb: &[u8]) -> anyhow::Result<Vec<u8>> {
+    let mut out = Vec::new();
+    let mut enc = png::Encoder::new(&mut out, w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut writer = enc.write_header().context("encoding a PNG")?;
+    writer.write_image_data(rgb).context("encoding a PNG")?;
+    writer.finish().context("encoding a PNG")?;
+    Ok(out)
+}
+
+/// Draws `fig` and writes it to `path` as PNG (atomically).
+///
+/// # Errors
+/// Drawing errors; I/O errors naming the file.
+pub fn save(fig: &Figure, path: &Path) -> anyhow::Result<()> {
+    let (w, h) = fig.size();
+    let pixels = render(fig)?;
+    let bytes = encode_png(w, h, &pixels)?;
+    super::write_bytes_atomically(path, &bytes)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn curve(cal: &str, level: f64, v: f64) -> Curve {
-        let t: Vec<f64> = (0..31).map(|i| -1.0 + 0.1 * f64::from(i)).collect();
-        Curve {
-            calibration: cal.into(),
-            level,
-            traces: 3,
-            mean: t.iter().map(|x| if *x > 0.0 { v } else { 0.5 }).collect(),
-            p10: vec![0.2; t.len()],
-            p90: vec![v + 0.5; t.len()],
-            t_rel_secs: t,
+    /// Decodes a PNG into (width, height, RGB bytes).
+    pub(crate) fn decode(bytes: &[u8]) -> (u32, u32, Vec<u8>) {
+        let dec = png::Decoder::new(std::io::Cursor::new(bytes));
+        let mut reader = dec.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+        buf.truncate(info.buffer_size());
+        (info.width, info.height, buf)
+    }
+
+    fn one_panel(items: Vec<Item>) -> Figure {
+        Figure {
+            title: vec!["ARX · test".into(), "second line".into()],
+            panels: vec![Panel {
+                caption: "a panel".into(),
+                x_label: "time (s)".into(),
+                y_label: "score (N)".into(),
+                x_range: (0.0, 10.0),
+                y_range: (0.0, 5.0),
+                items,
+            }],
+            cols: 1,
+            panel_px: (400, 300),
         }
     }
 
     #[test]
-    fn draws_a_png_with_both_colours() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("m.png");
-        let curves = [
-            curve("task", 1.5, 3.0),
-            curve("combined", 1.5, 1.5),
-            curve("task", 2.5, 4.0),
-        ];
-        let ymax = draw_method(&path, &curves).unwrap();
-        assert_eq!(ymax, 5.0);
-        let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap()));
-        let mut reader = dec.read_info().unwrap();
-        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-        let info = reader.next_frame(&mut buf).unwrap();
-        assert_eq!(info.width as usize, 2 * (MARGIN_L + PANEL_W) + GAP + 8);
-        let px = &buf[..info.buffer_size()];
-        let has = |c: [u8; 3]| px.chunks(3).any(|p| p == c);
-        assert!(has(ORANGE) && has(BLUE), "both mean lines are drawn");
+    fn renders_text_lines_and_a_legend_into_a_png_of_its_size() {
+        let fig = one_panel(vec![
+            Item::Line {
+                label: Some("mean".into()),
+                points: vec![(0.0, 1.0), (5.0, f64::NAN), (6.0, 2.0), (10.0, 4.0)],
+                color: ORANGE,
+                width: 3,
+                dash: Dash::Solid,
+                marker: None,
+            },
+            Item::HLine {
+                label: Some("γ_B".into()),
+                y: 3.0,
+                color: BLUE,
+                width: 3,
+                dash: Dash::Dashed,
+            },
+        ]);
+        let (w, h) = fig.size();
+        let bytes = encode_png(w, h, &render(&fig).unwrap()).unwrap();
+        let (dw, dh, px) = decode(&bytes);
+        assert_eq!((dw, dh), (w, h));
+        let count = |c: [u8; 3]| px.chunks(3).filter(|p| *p == c).count();
+        assert!(count(ORANGE) > 50, "the solid line is drawn");
+        assert!(count(BLUE) > 50, "the dashed line is drawn");
+        // Text (title, caption, axis titles, ticks, legend) leaves dark pixels in the title
+        // strip and under the panel, where no series is drawn.
+        let dark_in = |y0: u32, y1: u32| {
+            (y0..y1)
+                .flat_map(|y| (0..w).map(move |x| (x, y)))
+                .filter(|(x, y)| {
+                    let i = ((y * w + x) * 3) as usize;
+                    px[i] < 160 && px[i + 1] < 160 && px[i + 2] < 160
+                })
+                .count()
+        };
+        assert!(dark_in(0, 40) > 100, "the title is drawn");
+        assert!(dark_in(h - 30, h) > 50, "the legend's text is drawn");
+    }
+
+    #[test]
+    fn legend_lists_each_label_once_in_drawing_order() {
+        let line = |l: &str| Item::Line {
+            label: Some(l.into()),
+            points: vec![(0.0, 0.0), (1.0, 1.0)],
+            color: BLUE,
+            width: 2,
+            dash: Dash::Solid,
+            marker: None,
+        };
+        let mut fig = one_panel(vec![line("b"), line("a"), line("b")]);
+        fig.panels.push(fig.panels[0].clone());
+        let labels: Vec<&str> = fig.legend().iter().filter_map(|i| i.label()).collect();
+        assert_eq!(labels, ["b", "a"]);
+    }
+
+    #[test]
+    fn segments_break_at_nan() {
+        let s = segments(&[(0.0, 1.0), (1.0, f64::NAN), (2.0, 1.0), (3.0, 2.0)]);
+        assert_eq!(s, vec![vec![(0.0, 1.0)], vec![(2.0, 1.0), (3.0, 2.0)]]);
+    }
+
+    #[test]
+    fn tick_text_has_the_decimals_of_the_range() {
+        assert_eq!(tick_text(1.5, 3.0), "1.5");
+        assert_eq!(tick_text(50.0, 100.0), "50");
+        assert_eq!(tick_text(-0.0001, 3.0), "0.0");
+        assert_eq!(tick_text(0.25, 1.0), "0.25");
     }
 }

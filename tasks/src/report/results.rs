@@ -46,6 +46,9 @@ pub struct Results {
     pub methods: Vec<MethodResult>,
     /// What could not be measured, and why.
     pub notes: Vec<String>,
+    /// The detection-rate figure (relative to the output folder), if drawn.
+    #[serde(default)]
+    pub rate_plot: Option<String>,
 }
 
 /// The settings of a run.
@@ -263,4 +266,51 @@ pub struct MethodResult {
     pub plot: Option<String>,
     /// The curves.
     pub curves: Vec<Curve>,
+    /// The calibration rule its thresholds were set by (`zero-alarm`, `fa-budget=1%`).
+    #[serde(default)]
+    pub rule: String,
+    /// The unit of its raw score and of γ: `N` for the fitted end-effector force ‖f̂‖, `N·m`
+    /// for a torque-residual norm, `1` for a dimensionless score.
+    #[serde(default)]
+    pub score_unit: String,
+    /// A few contact trials' raw scores (the first seed), for the trace plot.
+    #[serde(default)]
+    pub traces: Vec<TrialTrace>,
+    /// The plot of [`Self::traces`] (relative to the output folder), if drawn.
+    #[serde(default)]
+    pub trace_plot: Option<String>,
+}
+
+/// One contact trial's raw score around its push, with both thresholds, the engine's contact
+/// intervals and the confirmations.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TrialTrace {
+    /// File name in the data folder.
+    pub file: String,
+    /// Reference sliding resistance of its stack, N.
+    pub level_n: f64,
+    /// Push speed, m/s.
+    pub speed_m_s: f64,
+    /// Model seed.
+    pub seed: u64,
+    /// G1 fold whose thresholds apply.
+    pub fold: Option<usize>,
+    /// Recording time, s.
+    pub t_secs: Vec<f64>,
+    /// Raw score in the method's unit (`None`: not scored, e.g. while warming up).
+    pub score: Vec<Option<f64>>,
+    /// γ_T, in the score's unit.
+    pub gamma_t: f64,
+    /// γ_B, in the score's unit.
+    pub gamma_b: f64,
+    /// t_ref (geometric contact reference), s.
+    pub t_ref_secs: f64,
+    /// Commanded push end, s.
+    pub push_end_secs: f64,
+    /// Intervals the engine reports contact, `[start, end]` s.
+    pub contact_secs: Vec<[f64; 2]>,
+    /// Confirmation under γ_T in the evaluation window, s.
+    pub detected_task_secs: Option<f64>,
+    /// Confirmation under γ_B in the evaluation window, s.
+    pub detected_combined_secs: Option<f64>,
 }

@@ -61,6 +61,28 @@ fn f90_text(v: &Value) -> String {
     }
 }
 
+/// Decodes a PNG and checks it is a picture: at least 600 × 300 px, neither blank nor filled.
+fn check_png(path: &Path) {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert!(
+        info.width >= 600 && info.height >= 300,
+        "{}: {} × {}",
+        path.display(),
+        info.width,
+        info.height
+    );
+    let px = &buf[..info.buffer_size()];
+    let white = px.chunks(3).filter(|p| *p == [255, 255, 255]).count();
+    let n = px.len() / 3;
+    assert!(white < n * 97 / 100, "{} is nearly blank", path.display());
+    assert!(white > n / 3, "{} has no background", path.display());
+}
+
 fn check_report(out: &Path) -> Value {
     let results: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
@@ -193,12 +215,33 @@ fn check_report(out: &Path) -> Value {
                 assert_eq!(f(&r["evaluations"]), 5.0);
             }
         }
-        // The plot exists and is a PNG.
-        let plot = m["plot"].as_str().unwrap();
-        assert!(report.contains(&format!("]({plot})")));
-        let bytes = std::fs::read(out.join(plot)).unwrap();
-        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        // Its plots exist, are linked and decode to pictures that are not blank.
+        for key in ["plot", "trace_plot"] {
+            let plot = m[key].as_str().unwrap();
+            assert!(report.contains(&format!("]({plot})")), "{plot} not linked");
+            check_png(&out.join(plot));
+        }
+        // Both the CoPRE and the dynamics baseline score an equivalent force, in N, and the
+        // thresholds table says so.
+        assert_eq!(m["score_unit"], "N", "{label}");
+        let g0 = &g[0];
+        let cells = row(section(&report, "## Thresholds"), &[label, "7", "–"]);
+        assert_eq!(cells[0], format!("{:.4} N", f(&g0["gamma_t"])));
+        // The traces: one contact trial per stack, with the thresholds of the seed.
+        let traces = m["traces"].as_array().unwrap();
+        assert_eq!(traces.len(), 5, "one trace per stack");
+        for t in traces {
+            assert_eq!(f(&t["gamma_t"]), f(&g0["gamma_t"]));
+            assert_eq!(f(&t["gamma_b"]), f(&g0["gamma_b"]));
+            assert!(t["t_secs"].as_array().unwrap().len() > 50);
+            let contact = t["contact_secs"].as_array().unwrap();
+            assert!(!contact.is_empty(), "the engine saw the push");
+        }
     }
+    let rate = results["rate_plot"].as_str().unwrap();
+    assert_eq!(rate, "plots/detection_rate.png");
+    assert!(report.contains(&format!("]({rate})")));
+    check_png(&out.join(rate));
     // The data table lists the five contact trials as evaluation only.
     let data = section(&report, "## Data and what it was used for");
     let cells = row(data, &["contact", "contact"]);
