@@ -61,7 +61,7 @@ pub fn secs_from_0(text: &str) -> Result<f64, String> {
         .parse::<f64>()
         .ok()
         .filter(|v| v.is_finite() && (0.0..=MAX_FLAG_SECS).contains(v))
-        .ok_or_else(|| format!("expected seconds from 0 to {MAX_FLAG_SECS}, got {text:?}"))
+        .ok_or_else(|| format!("expected seconds from 0 to {MAX_FLAG_SECS}, got `{text}`"))
 }
 
 #[cfg(test)]

@@ -897,7 +897,7 @@ pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
     for m in &results.methods {
         for c in &m.calibrations {
             println!(
-                "{:<24} {:<8} F90 {:>5} N  recall {:>5} % [{}–{}]  FA_t task {} % broad {} %",
+                "{:<24} {:<8} F90 {:>5} N  recall {:>5} % (95 % CI {}–{} %)  FA_t task {} % broad {} %",
                 m.label,
                 c.name,
                 c.f90.to_string(),

@@ -95,9 +95,39 @@ pub struct DetectArgs {
     pub model: PathBuf,
     /// The recording.
     pub file: PathBuf,
-    /// Write a copy of the recording with /copre/score, /copre/force and /copre/decision.
+    /// Write a copy of the recording with /copre/score, /copre/force, /copre/force_xyz and
+    /// /copre/decision.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Confirmed contacts closer than this are one event, s: the decision drops when the score
+    /// dips below γ for a sample or two in the middle of one push.
+    #[arg(long, default_value_t = 0.5, value_parser = copre_tasks::cli::secs_from_0)]
+    pub merge_secs: f64,
+}
+
+/// Whether `method` trains by epochs (the learned predictors) rather than being fitted in one
+/// pass (the nominal-model baselines, persistence, ridge).
+pub(crate) fn trains_by_epochs(method: Method) -> bool {
+    match method {
+        Method::Copre | Method::Transformer | Method::Next | Method::Mlp | Method::Gru => true,
+        Method::Dynamics | Method::Momentum | Method::Persistence | Method::Ridge => false,
+    }
+}
+
+/// The unit of `artifact`'s score and threshold (`N`, `N·m`, or `1`).
+pub(crate) fn artifact_score_unit(artifact: &ModelArtifact) -> &'static str {
+    crate::report::harness::score_unit(
+        artifact.config.aggregation,
+        artifact.config.temporal.map(|t| t.filter),
+    )
+}
+
+/// `v` with `unit` (none for `1`).
+pub(crate) fn with_unit(v: f64, decimals: usize, unit: &str) -> String {
+    match unit {
+        "1" | "" => format!("{v:.decimals$}"),
+        u => format!("{v:.decimals$} {u}"),
+    }
 }
 
 fn read_runs(files: &[(PathBuf, Option<String>)]) -> anyhow::Result<Vec<RunData>> {
@@ -284,7 +314,13 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
         ..MethodConfig::default()
     };
     let started = std::time::Instant::now();
-    let bar = indicatif::ProgressBar::new(cfg.train.max_epochs as u64);
+    let epochs = trains_by_epochs(method);
+    let bar = if epochs {
+        indicatif::ProgressBar::new(cfg.train.max_epochs as u64)
+    } else {
+        // A model-based baseline is fitted in one pass: no epochs to count.
+        indicatif::ProgressBar::hidden()
+    };
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} epoch {pos}/{len} {msg}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
@@ -300,7 +336,8 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
         copre_detector::Error::Data { .. } | copre_detector::Error::Unsupported { .. } => usage(e),
         other => anyhow::Error::new(other),
     })?;
-    bar.finish();
+    // Cleared, so that the summary below starts on a line of its own.
+    bar.finish_and_clear();
     let mut artifact = artifact;
     artifact.config.allow_nonphysical_urdf = a.allow_nonphysical;
     let s = artifact.config.training.clone();
@@ -314,14 +351,24 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
         s.validation_windows,
         s.validation_files.len()
     );
-    println!(
-        "method {method}: {} epochs, best validation loss {:.6} at epoch {}, seed {}, {:.1} s",
-        s.epochs,
-        s.best_val_loss,
-        s.best_epoch,
-        s.seed,
-        started.elapsed().as_secs_f64()
-    );
+    if epochs {
+        println!(
+            "method {method}: trained {} epochs in {:.1} s (seed {}); best validation loss \
+             {:.6} at epoch {}",
+            s.epochs,
+            started.elapsed().as_secs_f64(),
+            s.seed,
+            s.best_val_loss,
+            s.best_epoch
+        );
+    } else {
+        println!(
+            "method {method}: fitted in {:.1} s (one pass over the training runs, nothing \
+             iterated); validation loss {:.6}",
+            started.elapsed().as_secs_f64(),
+            s.best_val_loss
+        );
+    }
     println!("model written to {} (not calibrated yet)", a.out.display());
     Ok(ExitCode::SUCCESS)
 }
@@ -332,7 +379,7 @@ pub(crate) fn parse_rule(text: &str) -> anyhow::Result<CalibrationRule> {
     }
     let bad = || {
         usage(anyhow::anyhow!(
-            "--rule {text:?}: expected zero-alarm or fa-budget=P%"
+            "--rule `{text}`: expected zero-alarm or fa-budget=P% (fa-budget=1%, say)"
         ))
     };
     let p = text.strip_prefix("fa-budget=").ok_or_else(bad)?;
@@ -382,9 +429,18 @@ pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
         .map_err(usage)?
         .clone();
     artifact.save_config(&a.model)?;
-    println!("rule {rule}: gamma = {:.6}", record.gamma);
+    let unit = artifact_score_unit(&artifact);
+    println!(
+        "threshold γ = {} (rule {rule}: {})",
+        with_unit(record.gamma, 6, unit),
+        crate::report::figures::rule_words(&rule.to_string())
+    );
     for (name, fa) in &record.fa_t_per_set {
-        println!("  set {name}: FA_t = {:.4} %", fa * 100.0);
+        println!(
+            "  calibration set {name}: FA_t = {:.4} % of its monitored time in confirmed alarm \
+             at γ",
+            fa * 100.0
+        );
     }
     if let Some(p) = &record.predicted {
         print_prediction(p);
@@ -435,15 +491,13 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
         .map_err(usage)?;
     check_long_enough(&artifact, &run)?;
     let outs = evaluate_run(&artifact, &chain, &run.samples)?;
-    let mut events = 0;
-    let mut current: Option<(f64, f64, [f64; 3])> = None;
+    let unit = artifact_score_unit(&artifact);
     let mut faults = 0;
+    // Confirmed stretches (start, end, peak normalised score, f̂ at the peak), merged below.
+    let mut stretches: Vec<(f64, f64, f64, [f64; 3])> = Vec::new();
+    let mut current: Option<(f64, f64, [f64; 3])> = None;
     let mut end_event = |start: f64, end: f64, peak: f64, f: [f64; 3]| {
-        events += 1;
-        println!(
-            "contact {start:.3} s – {end:.3} s: peak normalised score {peak:.3}, f = ({:.3}, {:.3}, {:.3}) N",
-            f[0], f[1], f[2]
-        );
+        stretches.push((start, end, peak, f));
     };
     let mut last_t = 0.0;
     // A run of faulty samples prints one line: its span and the first sample's fault.
@@ -492,12 +546,88 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
     if let Some((start, kind)) = fault_run {
         println!("fault {start:.3} s – {last_t:.3} s: {kind}; no contact is scored meanwhile");
     }
-    println!("{events} contact event(s), {faults} faulty sample(s), gamma {gamma:.6}");
+    let events = merge_events(&stretches, a.merge_secs);
+    for e in &events {
+        let f = e.force_n;
+        let merged = if e.parts > 1 {
+            format!(
+                "; {} confirmations merged (the score dipped below γ for at most {:.2} s)",
+                e.parts, e.longest_gap_secs
+            )
+        } else {
+            String::new()
+        };
+        println!(
+            "contact {:.3} s – {:.3} s ({:.2} s): peak score {} = {:.2} × γ, f̂ at the peak \
+             ({:.2}, {:.2}, {:.2}) N{merged}",
+            e.start_secs,
+            e.end_secs,
+            e.end_secs - e.start_secs,
+            with_unit(e.peak_normalized * gamma, 3, unit),
+            e.peak_normalized,
+            f[0],
+            f[1],
+            f[2]
+        );
+    }
+    println!(
+        "{} contact event(s), {faults} faulty sample(s); threshold γ = {}; confirmations less \
+         than {} s apart are one event (--merge-secs), so separate events were at least that \
+         long below γ",
+        events.len(),
+        with_unit(gamma, 6, unit),
+        a.merge_secs
+    );
     if let Some(out) = &a.out {
         write_output(out, &a.file, &outs, gamma)?;
         println!("wrote {}", out.display());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// One contact event of `copre detect`: confirmed stretches less than the merge gap apart.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Event {
+    /// First confirmed sample, s.
+    pub start_secs: f64,
+    /// Last confirmed sample, s.
+    pub end_secs: f64,
+    /// Highest score / γ.
+    pub peak_normalized: f64,
+    /// f̂ at the peak, N.
+    pub force_n: [f64; 3],
+    /// Confirmed stretches merged into it.
+    pub parts: usize,
+    /// The longest unconfirmed gap inside it, s.
+    pub longest_gap_secs: f64,
+}
+
+/// Merges confirmed stretches `(start, end, peak, f̂)` (in time order) whose gap, from one's
+/// end to the next one's start, is shorter than `merge_secs`.
+pub(crate) fn merge_events(stretches: &[(f64, f64, f64, [f64; 3])], merge_secs: f64) -> Vec<Event> {
+    let mut out: Vec<Event> = Vec::new();
+    for &(start, end, peak, f) in stretches {
+        match out.last_mut() {
+            Some(e) if start - e.end_secs < merge_secs => {
+                e.longest_gap_secs = e.longest_gap_secs.max(start - e.end_secs);
+                e.end_secs = end;
+                e.parts += 1;
+                if peak > e.peak_normalized {
+                    e.peak_normalized = peak;
+                    e.force_n = f;
+                }
+            }
+            _ => out.push(Event {
+                start_secs: start,
+                end_secs: end,
+                peak_normalized: peak,
+                force_n: f,
+                parts: 1,
+                longest_gap_secs: 0.0,
+            }),
+        }
+    }
+    out
 }
 
 fn write_output(
@@ -537,4 +667,33 @@ fn write_output(
     }
     w.finish()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stretches_closer_than_the_gap_are_one_event_with_its_peak() {
+        let f = |x: f64| [x, 0.0, 0.0];
+        let stretches = [
+            (1.0, 1.5, 2.0, f(1.0)),
+            (1.6, 2.0, 3.0, f(2.0)),
+            (3.0, 3.2, 1.5, f(3.0)),
+        ];
+        let e = merge_events(&stretches, 0.5);
+        assert_eq!(e.len(), 2);
+        assert_eq!((e[0].start_secs, e[0].end_secs, e[0].parts), (1.0, 2.0, 2));
+        assert_eq!((e[0].peak_normalized, e[0].force_n), (3.0, f(2.0)));
+        assert!((e[0].longest_gap_secs - 0.1).abs() < 1e-12);
+        assert_eq!((e[1].start_secs, e[1].parts), (3.0, 1));
+        // A gap of 0 keeps every stretch apart.
+        assert_eq!(merge_events(&stretches, 0.0).len(), 3);
+    }
+
+    #[test]
+    fn only_the_learned_predictors_train_by_epochs() {
+        assert!(trains_by_epochs(Method::Copre) && trains_by_epochs(Method::Next));
+        assert!(!trains_by_epochs(Method::Dynamics) && !trains_by_epochs(Method::Momentum));
+    }
 }

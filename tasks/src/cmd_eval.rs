@@ -244,8 +244,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         0.0
     };
     println!(
-        "method {}, γ {gamma:.6}, K {k}: event recall {:.1} % (95 % CI {:.1}–{:.1} %, {} events)",
+        "method {}, threshold γ = {}, K = {k} samples: event recall {:.1} % (95 % CI \
+         {:.1}–{:.1} %, {} events)",
         artifact.config.method,
+        crate::cmd_detect::with_unit(gamma, 6, crate::cmd_detect::artifact_score_unit(&artifact)),
         recall.recall * 100.0,
         recall.lo * 100.0,
         recall.hi * 100.0,

@@ -184,13 +184,13 @@ fn cell(
     })?;
     let v: f64 = text.trim().parse().map_err(|_| {
         usage(anyhow!(
-            "{}, line {line}, column {name}: {text:?}: expected a number",
+            "{}, line {line}, column {name}: `{text}`: expected a number",
             file.display(),
         ))
     })?;
     if !v.is_finite() {
         return Err(usage(anyhow!(
-            "{}, line {line}, column {name}: {text:?}: expected a finite number",
+            "{}, line {line}, column {name}: `{text}`: expected a finite number",
             file.display()
         )));
     }

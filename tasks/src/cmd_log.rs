@@ -235,7 +235,7 @@ fn export(file: &Path, csv: &Path, map: &Path) -> anyhow::Result<usize> {
         file.display()
     )?;
     if !rec.meta.robot.is_empty() {
-        writeln!(m, "robot = {:?}", rec.meta.robot)?;
+        writeln!(m, "robot = {}", toml::Value::String(rec.meta.robot.clone()))?;
     }
     writeln!(m, "\n[csv]\ndelimiter = \",\"\nheader = true\n")?;
     writeln!(m, "[time]\ncolumn = \"time_s\"\nunit = \"s\"\n")?;
@@ -265,7 +265,7 @@ fn export(file: &Path, csv: &Path, map: &Path) -> anyhow::Result<usize> {
         if constant && kp.len() == n && kd.len() == n {
             let fmt = |v: &[f64]| {
                 v.iter()
-                    .map(|x| format!("{x:?}"))
+                    .map(|x| toml::Value::Float(*x).to_string())
                     .collect::<Vec<_>>()
                     .join(", ")
             };
@@ -310,7 +310,7 @@ fn write_summary(out: &mut String, path: &Path, s: &LogSummary) -> std::fmt::Res
     writeln!(out, "{}", path.display())?;
     writeln!(
         out,
-        "  written by {:?}, profile {:?}: {} messages on {} channels over {:.3} s",
+        "  written by `{}`, profile `{}`: {} messages on {} channels over {:.3} s",
         s.library,
         s.profile,
         s.message_count,

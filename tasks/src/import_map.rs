@@ -298,7 +298,7 @@ impl ImportMap {
                 return Err(map_error(
                     path,
                     "csv.delimiter",
-                    format!("{d:?} is not one ASCII character"),
+                    format!("`{d}` is not one ASCII character"),
                 ));
             }
         };
@@ -314,7 +314,7 @@ impl ImportMap {
                         return Err(map_error(
                             path,
                             "time.unit",
-                            format!("{u:?}: expected s, ms, us or ns"),
+                            format!("`{u}`: expected s, ms, us or ns"),
                         ));
                     }
                 };
@@ -362,7 +362,7 @@ impl ImportMap {
                 return Err(map_error(
                     path,
                     "units.position",
-                    format!("{u:?}: expected rad or deg"),
+                    format!("`{u}`: expected rad or deg"),
                 ));
             }
         };
@@ -373,7 +373,7 @@ impl ImportMap {
                 return Err(map_error(
                     path,
                     "units.velocity",
-                    format!("{u:?}: expected rad/s or deg/s"),
+                    format!("`{u}`: expected rad/s or deg/s"),
                 ));
             }
         };

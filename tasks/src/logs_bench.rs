@@ -58,6 +58,14 @@ pub struct LogBenchSettings {
     pub allow_nonphysical: bool,
 }
 
+/// The unit of γ in words for the results table.
+fn unit_words(unit: &str) -> &str {
+    match unit {
+        "1" | "" => "none (dimensionless)",
+        u => u,
+    }
+}
+
 /// One method's results.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct LogMethodResult {
@@ -65,8 +73,11 @@ pub struct LogMethodResult {
     pub name: String,
     /// Label in the report.
     pub label: String,
-    /// γ per seed.
+    /// γ per seed, in [`Self::score_unit`].
     pub gammas: Vec<(u64, f64)>,
+    /// The unit of the score and γ: `N`, `N·m` or `1` (dimensionless).
+    #[serde(default)]
+    pub score_unit: String,
     /// Training per seed (empty for the model-based methods).
     pub training: Vec<TrainInfo>,
     /// Labelled events in the contact logs (per seed evaluation: events × seeds).
@@ -165,11 +176,11 @@ fn read_logs(dir: &Path) -> anyhow::Result<(LogData, Vec<DataRow>)> {
             None => joints = Some((run.path.clone(), run.meta.joint_names.clone())),
             Some((first, names)) if *names != run.meta.joint_names => {
                 return Err(usage(anyhow::anyhow!(
-                    "{}: joints {:?}, but {} has {:?}; one arm per folder",
+                    "{}: joints {}, but {} has {}; one arm per folder",
                     run.path.display(),
-                    run.meta.joint_names,
+                    run.meta.joint_names.join(", "),
                     first.display(),
-                    names
+                    names.join(", ")
                 )));
             }
             Some(_) => {}
@@ -294,6 +305,7 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
             name: v.name.clone(),
             label: v.label.clone(),
             gammas: Vec::new(),
+            score_unit: String::new(),
             training: Vec::new(),
             event_evaluations: 0,
             event_recall: recall_with_ci(&[], 1, 0.95, BOOTSTRAP_SEED),
@@ -340,6 +352,7 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
                 .with_context(|| format!("calibrating {} (seed {seed})", v.label))?
                 .gamma;
             r.gammas.push((seed, gamma));
+            r.score_unit = crate::cmd_detect::artifact_score_unit(artifact).to_owned();
             let confirm = artifact.config.confirm;
             k_rule = confirm.k;
             let rule = LabelRule {
@@ -380,7 +393,10 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
             if monitored > 0.0 {
                 fa_held.push(alarm / monitored);
             }
-            eprintln!("{step}: γ {gamma:.4}, evaluated");
+            eprintln!(
+                "{step}: threshold γ = {}, evaluated",
+                crate::cmd_detect::with_unit(gamma, 4, &r.score_unit)
+            );
         }
         r.event_evaluations = outcomes.len();
         r.event_recall = recall_with_ci(&outcomes, BOOTSTRAP_RESAMPLES, 0.95, BOOTSTRAP_SEED);
@@ -411,7 +427,7 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
     crate::report::write_atomically(&out.join("report.md"), &render(&res))?;
     for m in &res.methods {
         println!(
-            "{:<24} event recall {:>5} % [{}–{}] over {} event evaluations, FA_t label-free {} % \
+            "{:<24} event recall {:>5} % (95 % CI {}–{} %) over {} event evaluations, FA_t label-free {} % \
              held-out {} %",
             m.label,
             pct1(m.event_recall.recall),
@@ -449,25 +465,30 @@ pub fn render(r: &LogResults) -> String {
     crate::report::markdown::data_table(&mut s, &r.data);
     let _ = writeln!(
         s,
-        "\n## Settings\n\nProfile {}, seeds {:?}, calibration rule {} (per kind), K = {}. An \
+        "\n## Settings\n\nProfile {}, seeds {}, calibration rule {} (per kind), K = {}. An \
          event is a stretch of contact label (stretches closer than {} s merged); it is detected \
          when a contact is confirmed from its onset to {} s after its end, the confirmation \
          counter restarting at the onset. FA_t: confirmed-alarm fraction of the label-free time \
          (outside each event and its grace, after each log's unmonitored start).\n",
-        r.profile, r.seeds, r.rule, r.k, r.merge_secs, r.grace_secs
+        r.profile,
+        crate::report::markdown::join_seeds(&r.seeds),
+        r.rule,
+        r.k,
+        r.merge_secs,
+        r.grace_secs
     );
     let _ = writeln!(s, "## Results\n");
     let _ = writeln!(
         s,
-        "| method | mean γ | event evaluations | event recall (%) | 95 % CI (%) | latency median (ms) | 10–90 % (ms) | FA_t label-free (%) | FA_t held-out (%) |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "| method | mean γ | event evaluations | event recall (%) | 95 % CI (%) | latency median (ms) | 10–90 % (ms) | FA_t label-free (%) | FA_t held-out (%) | unit of γ |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---|"
     );
     for m in &r.methods {
         let mean_gamma =
             m.gammas.iter().map(|(_, g)| g).sum::<f64>() / m.gammas.len().max(1) as f64;
         let _ = writeln!(
             s,
-            "| {} | {:.4} | {} | {} | {}–{} | {} | {}–{} | {} | {} |",
+            "| {} | {:.4} | {} | {} | {}–{} | {} | {}–{} | {} | {} | {} |",
             m.label,
             mean_gamma,
             m.event_evaluations,
@@ -478,7 +499,8 @@ pub fn render(r: &LogResults) -> String {
             opt0(m.latency_ms.p10),
             opt0(m.latency_ms.p90),
             pct2(m.fa_t_label_free),
-            m.fa_t_heldout.map_or_else(|| "–".to_owned(), pct2)
+            m.fa_t_heldout.map_or_else(|| "–".to_owned(), pct2),
+            unit_words(&m.score_unit)
         );
     }
     let _ = writeln!(s, "\n## Training\n");
@@ -492,12 +514,22 @@ pub fn render(r: &LogResults) -> String {
                 Some(t) => {
                     let _ = writeln!(
                         s,
-                        "| {} | {seed} | {g:.4} | {} | {} | {:.5} | {:.1} |",
-                        m.label, t.epochs, t.best_epoch, t.best_val_loss, t.secs
+                        "| {} | {seed} | {} | {} | {} | {:.5} | {:.1} |",
+                        m.label,
+                        crate::cmd_detect::with_unit(*g, 4, &m.score_unit),
+                        t.epochs,
+                        t.best_epoch,
+                        t.best_val_loss,
+                        t.secs
                     );
                 }
                 None => {
-                    let _ = writeln!(s, "| {} | {seed} | {g:.4} | – | – | – | – |", m.label);
+                    let _ = writeln!(
+                        s,
+                        "| {} | {seed} | {} | – | – | – | – |",
+                        m.label,
+                        crate::cmd_detect::with_unit(*g, 4, &m.score_unit)
+                    );
                 }
             }
         }

@@ -201,13 +201,18 @@ fn report(text: &str, success: bool, start: Instant, outputs: &Outputs) -> ExitC
     println!("wall time: {:.2} s", start.elapsed().as_secs_f64());
     if let Some(p) = &outputs.rrd {
         println!(
-            "rerun recording: {} (open it with `rerun {}`)",
+            "rerun recording: {} (open it with `rerun {}`, the Rerun viewer 0.36.3)",
             p.display(),
             p.display()
         );
     }
     if let Some(p) = &outputs.mcap {
-        println!("mcap recording: {}", p.display());
+        println!(
+            "mcap recording: {} (the arm's signals and the task's events; `copre log info {}` \
+             lists its channels, Foxglove and `rerun` open it)",
+            p.display(),
+            p.display()
+        );
     }
     if success {
         ExitCode::SUCCESS
@@ -221,14 +226,14 @@ fn parse_offset(text: &str) -> Result<[f64; 2], String> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     let [a, b] = parts.as_slice() else {
         return Err(format!(
-            "expected two offsets in metres as ALONG,ACROSS, got {text:?}"
+            "expected two offsets in metres as ALONG,ACROSS, got `{text}`"
         ));
     };
     let parse = |v: &str| {
         v.parse::<f64>()
             .ok()
             .filter(|x| x.is_finite() && x.abs() <= 0.3)
-            .ok_or_else(|| format!("expected an offset within ±0.3 m, got {v:?}"))
+            .ok_or_else(|| format!("expected an offset within ±0.3 m, got `{v}`"))
     };
     Ok([parse(a)?, parse(b)?])
 }
@@ -252,7 +257,15 @@ pub fn place(args: PlaceArgs) -> anyhow::Result<ExitCode> {
     }
     let models = args.task.models()?;
     if let Some(trials) = args.task.trials {
-        print_table(&models, "cup tipped", true, |model| {
+        let words = trials::TableWords {
+            success: "success (cup < 10°)",
+            harm: "cup tipped (> 20°)",
+            legend: "success: the block released upright on the table and the cup never tilted \
+                     past 10°; cup tipped: the cup tilted past 20° at some time (a cup between \
+                     10° and 20° is neither a success nor tipped); peak force: the engine's \
+                     contact force averaged over 32 ms, mean over the trials",
+        };
+        print_table(&models, &words, true, |model| {
             run_trials(model.choice(), args.task.seed, trials, |seed| {
                 let scene = PlaceScene {
                     cup: CupScene::randomized(seed),
@@ -305,7 +318,14 @@ pub fn insert_book(args: InsertArgs) -> anyhow::Result<ExitCode> {
                 "--gap-offset-mm sets one scene; drop it with --trials"
             )));
         }
-        print_table(&models, "books tilted", false, |model| {
+        let words = trials::TableWords {
+            success: "success",
+            harm: "books tilted (≥ 10°)",
+            legend: "success: the released book stands 5 cm deep and every book is upright \
+                     (tilted under 10°); books tilted: some book tilted 10° or more; peak \
+                     force: the engine's contact force averaged over 32 ms, mean over the trials",
+        };
+        print_table(&models, &words, false, |model| {
             run_trials(model.choice(), args.task.seed, trials, |seed| {
                 let scene = InsertScene {
                     shelf: ShelfScene::randomized(seed),

@@ -108,14 +108,25 @@ pub fn run_trials<S: TaskSummary>(
     })
 }
 
-/// Prints the table of `models` (one row each; `harm` names the harm column, `with_offset`
-/// adds the goal-distance columns). The table is the result: every row that ran is printed.
+/// What a trials table calls success and harm.
+pub struct TableWords<'a> {
+    /// The success column's header, with its criterion (`success (cup < 10°)`).
+    pub success: &'a str,
+    /// The harm column's header, with its criterion (`cup tipped (> 20°)`).
+    pub harm: &'a str,
+    /// The sentence printed under the table that defines both.
+    pub legend: &'a str,
+}
+
+/// Prints the table of `models` (one row each; `words` name the success and harm columns,
+/// `with_offset` adds the goal-distance columns), then `words.legend`. The table is the
+/// result: every row that ran is printed.
 ///
 /// # Errors
 /// The first episode error.
 pub fn print_table(
     models: &[LoadedModel],
-    harm: &str,
+    words: &TableWords<'_>,
     with_offset: bool,
     mut row_of: impl FnMut(&LoadedModel) -> anyhow::Result<TrialRow>,
 ) -> anyhow::Result<()> {
@@ -125,7 +136,8 @@ pub fn print_table(
         ""
     };
     println!(
-        "| detector | trials | success | 95 % CI | {harm} | attempts | peak force |{offset_head} wall time |"
+        "| detector | trials | {} | 95 % CI | {} | attempts | peak force |{offset_head} wall time |",
+        words.success, words.harm
     );
     println!(
         "|---|---:|---:|---|---:|---:|---:|{}---:|",
@@ -153,6 +165,7 @@ pub fn print_table(
             row.wall_secs
         );
     }
+    println!("{}", words.legend);
     Ok(())
 }
 

@@ -537,7 +537,13 @@ pub fn train_on(
     cfg.train.state_exclusion = spec.state_exclusion;
     cfg.train.decoding = spec.decoding;
     let start = Instant::now();
-    let bar = indicatif::ProgressBar::new(max_epochs as u64);
+    let epochs = crate::cmd_detect::trains_by_epochs(spec.method);
+    let bar = if epochs {
+        indicatif::ProgressBar::new(max_epochs as u64)
+    } else {
+        // The model-based baselines are fitted in one pass: no epochs to count.
+        indicatif::ProgressBar::hidden()
+    };
     bar.set_style(
         indicatif::ProgressStyle::with_template("{prefix} {bar:25} epoch {pos}/{len} {msg}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
@@ -561,10 +567,18 @@ pub fn train_on(
         train_windows: s.train_windows,
         secs: start.elapsed().as_secs_f64(),
     };
-    eprintln!(
-        "{step} trained in {:.1} s ({} epochs, best validation loss {:.5})",
-        info.secs, info.epochs, info.best_val_loss
-    );
+    if epochs {
+        eprintln!(
+            "{step} trained in {:.1} s ({} epochs, best validation loss {:.5})",
+            info.secs, info.epochs, info.best_val_loss
+        );
+    } else {
+        eprintln!(
+            "{step} fitted in {:.1} s (one pass over the training runs, nothing iterated; \
+             validation loss {:.5})",
+            info.secs, info.best_val_loss
+        );
+    }
     Ok(Trained { artifact, info })
 }
 

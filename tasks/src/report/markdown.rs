@@ -25,6 +25,15 @@ pub fn ratio3(x: f64) -> String {
     }
 }
 
+/// Seeds as `7, 17, 27`.
+pub fn join_seeds(seeds: &[u64]) -> String {
+    seeds
+        .iter()
+        .map(u64::to_string)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 fn opt1(x: Option<f64>) -> String {
     x.map_or_else(|| "–".to_owned(), |v| format!("{v:.1}"))
 }
@@ -72,6 +81,47 @@ pub fn data_table(s: &mut String, rows: &[crate::report::results::DataRow]) {
     }
 }
 
+/// Why a calibration that had no confirmed alarm can show a non-zero FA_t: the FA_t columns
+/// are measured on held-out runs, never on the runs γ was calibrated on; and γ_T is calibrated
+/// on task-matched motion only. Names the rows this applies to.
+pub fn fa_t_explanation(r: &Results) -> String {
+    let mut s = "Why an FA_t can be above zero although the calibration reported none: every \
+                 FA_t above is measured on the held-out contact-free runs, never on the \
+                 calibration runs. Under the zero-alarm rule γ is the lowest threshold with no \
+                 confirmed alarm on the calibration runs, so on those runs FA_t is 0 by \
+                 construction (and under an FA_t budget at most the budget); a held-out run of \
+                 the same kind is other motion, and its score can reach above γ where the \
+                 calibration run's did not. The task-matched γ_T is calibrated on task-matched \
+                 motion only: its broad FA_t shows what that threshold does on broad motion it \
+                 never saw, and is expected to be the larger; γ_B = max(γ_T, γ_br) is the \
+                 threshold meant for broad motion."
+        .to_owned();
+    let rows: Vec<String> = r
+        .methods
+        .iter()
+        .flat_map(|m| {
+            m.calibrations
+                .iter()
+                .filter(|c| c.fa_t_broad > 0.0 || c.fa_t_task > 0.0)
+                .map(move |c| {
+                    format!(
+                        "{} {} (task {} %, broad {} %)",
+                        m.label,
+                        c.name,
+                        pct2(c.fa_t_task),
+                        pct2(c.fa_t_broad)
+                    )
+                })
+        })
+        .collect();
+    if rows.is_empty() {
+        s.push_str(" Here no row has a held-out alarm.\n");
+    } else {
+        let _ = writeln!(s, " Rows with held-out alarms here: {}.", rows.join("; "));
+    }
+    s
+}
+
 /// The report's text.
 pub fn render(r: &Results) -> String {
     let mut s = String::new();
@@ -87,11 +137,11 @@ pub fn render(r: &Results) -> String {
     );
     let _ = writeln!(
         s,
-        "Simulated {} (robot instance seed {}), model seeds {:?}, total time {:.1} s. Every \
+        "Simulated {} (robot instance seed {}), model seeds {}, total time {:.1} s. Every \
          number below is in `results.json`.\n",
         r.robot.to_uppercase(),
         r.settings.instance_seed,
-        r.seeds,
+        join_seeds(&r.seeds),
         r.timing.total_secs
     );
     let _ = writeln!(s, "## Commands\n\n```");
@@ -200,6 +250,7 @@ pub fn render(r: &Results) -> String {
         }
     }
     let _ = writeln!(s);
+    let _ = writeln!(s, "{}", fa_t_explanation(r));
 
     let _ = writeln!(s, "## Beyond the paper: simulator ground truth\n");
     let _ = writeln!(
@@ -374,10 +425,16 @@ pub fn render(r: &Results) -> String {
     );
     for m in &r.methods {
         for t in &m.training {
+            // The model-based baselines are fitted in one pass, with no epochs.
+            let (epochs, best) = if t.epochs == 0 {
+                ("fitted (no epochs)".to_owned(), "–".to_owned())
+            } else {
+                (t.epochs.to_string(), t.best_epoch.to_string())
+            };
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {:.5} | {} | {:.1} |",
-                m.label, t.seed, t.epochs, t.best_epoch, t.best_val_loss, t.train_windows, t.secs
+                "| {} | {} | {epochs} | {best} | {:.5} | {} | {:.1} |",
+                m.label, t.seed, t.best_val_loss, t.train_windows, t.secs
             );
         }
     }

@@ -108,6 +108,12 @@ fn check_report(out: &Path) -> Value {
         );
     }
     assert!(report.contains("Nothing is tuned on contact trials"));
+    // The report says why a held-out FA_t can be above zero after a zero-alarm calibration.
+    assert!(
+        section(&report, "## Operating characteristics")
+            .contains("measured on the held-out contact-free runs, never on the calibration runs"),
+        "{report}"
+    );
     for c in results["commands"].as_array().unwrap() {
         assert!(
             report.contains(c.as_str().unwrap()),

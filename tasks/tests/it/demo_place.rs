@@ -192,6 +192,15 @@ fn copre_finds_the_gap_after_touching_a_neighbour() {
             "/world/contacts/f_hat",
         ],
     );
+    // The summary names both files it wrote.
+    assert!(
+        s.contains(&format!("mcap recording: {}", mcap.display())),
+        "{s}"
+    );
+    assert!(
+        s.contains(&format!("rerun recording: {}", rrd.display())),
+        "{s}"
+    );
     // The MCAP recording reads back as a copre recording with the demo's events.
     let info = super::copre_ok(&["log", "info", mcap.to_str().unwrap()]);
     assert!(info.contains("/joint_states"), "{info}");
@@ -249,6 +258,12 @@ fn contact_free_episodes_raise_no_alarm_and_trials_make_a_table() {
     assert_eq!(out.status.code(), Some(0), "{s}");
     assert!(s.contains("| copre | 2 | 100.0 % |"), "{s}");
     assert!(s.contains("| none | 2 | 0.0 % |"), "{s}");
+    // The header and the line under the table say what success and tipped mean.
+    assert!(
+        s.contains("| success (cup < 10°) | 95 % CI | cup tipped (> 20°) |"),
+        "{s}"
+    );
+    assert!(s.contains("cup tipped: the cup tilted past 20°"), "{s}");
 }
 
 #[test]

@@ -90,6 +90,22 @@ fn train_calibrate_detect_round_trip() {
     );
     assert!(model.join("config.json").is_file() && model.join("weights.safetensors").is_file());
 
+    // A model-based baseline is fitted, not trained by epochs: no epoch bar, no "0 epochs".
+    let fitted = d.join("dynamics");
+    let out = copre(&[
+        "train",
+        "--data",
+        &s(&data),
+        "--out",
+        &s(&fitted),
+        "--method",
+        "dynamics",
+    ]);
+    assert!(out.status.success(), "stderr: {}", text(&out.stderr));
+    let both = format!("{}{}", text(&out.stdout), text(&out.stderr));
+    assert!(both.contains("fitted in"), "{both}");
+    assert!(!both.contains("epoch"), "{both}");
+
     let out = copre(&["detect", "--model", &s(&model), &s(&contact)]);
     assert_eq!(
         out.status.code(),
@@ -114,9 +130,11 @@ fn train_calibrate_detect_round_trip() {
     assert!(out.status.success(), "stderr: {}", text(&out.stderr));
     let stdout = text(&out.stdout);
     assert!(
-        stdout.contains("gamma = ") && stdout.contains("FA_t"),
+        stdout.contains("threshold γ = ") && stdout.contains("FA_t"),
         "{stdout}"
     );
+    // CoPRE's score is an equivalent force: γ is printed in N.
+    assert!(stdout.contains(" N (rule fa-budget=1%"), "{stdout}");
     let cfg: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(model.join("config.json")).unwrap()).unwrap();
     assert!(cfg["calibration"]["gamma"].as_f64().unwrap() > 0.0);
@@ -133,6 +151,15 @@ fn train_calibrate_detect_round_trip() {
     assert!(out.status.success(), "stderr: {}", text(&out.stderr));
     let stdout = text(&out.stdout);
     assert!(stdout.contains("contact event(s)"), "{stdout}");
+    // The summary says what separates two events and gives γ its unit.
+    assert!(stdout.contains("(--merge-secs)"), "{stdout}");
+    assert!(
+        stdout.contains(" N; confirmations less than 0.5 s apart"),
+        "{stdout}"
+    );
+    for line in stdout.lines().filter(|l| l.starts_with("contact ")) {
+        assert!(line.contains(" N = ") && line.contains("× γ"), "{line}");
+    }
     let scores = read_float64_array(&written, "/copre/score").unwrap();
     assert_eq!(scores.len(), 300);
     assert_eq!(

@@ -10,7 +10,7 @@ fn record_train_calibrate_detect() {
     let (data, model, train, cal) = super::quick_arx_model(dir.path(), 15);
     let model_s = model.to_str().unwrap();
     assert!(train.contains("model written"), "{train}");
-    assert!(cal.contains("gamma ="), "{cal}");
+    assert!(cal.contains("threshold γ = "), "{cal}");
 
     // The 1610 g stack (5.5 N): a contact event must start between t_ref and the push end.
     let manifest: serde_json::Value =
