@@ -353,9 +353,9 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
     );
     if epochs {
         println!(
-            "method {method}: trained {} epochs in {:.1} s (seed {}); best validation loss \
-             {:.6} at epoch {}",
-            s.epochs,
+            "method {method}: trained {} in {:.1} s (seed {}); best validation loss {:.6} at \
+             epoch {}",
+            crate::report::figures::plural(s.epochs, "epoch"),
             started.elapsed().as_secs_f64(),
             s.seed,
             s.best_val_loss,

@@ -36,6 +36,15 @@ fn cal_title(name: &str) -> &'static str {
     }
 }
 
+/// `n thing` or `n things`.
+pub fn plural(n: usize, thing: &str) -> String {
+    if n == 1 {
+        format!("1 {thing}")
+    } else {
+        format!("{n} {thing}s")
+    }
+}
+
 /// The calibration rule in a few words.
 pub fn rule_words(rule: &str) -> String {
     match rule {
@@ -135,7 +144,7 @@ pub fn rate_figure(r: &Results) -> Figure {
         .flat_map(|c| c.rates.iter().map(|x| x.evaluations))
         .collect();
     let per_level = match (evals.iter().min(), evals.iter().max()) {
-        (Some(a), Some(b)) if a == b => format!("{a} evaluations per level"),
+        (Some(a), Some(b)) if a == b => format!("{} per level", plural(*a, "evaluation")),
         (Some(a), Some(b)) => format!("{a}–{b} evaluations per level"),
         _ => "no evaluations".to_owned(),
     };
@@ -266,7 +275,7 @@ pub fn curve_figure(r: &Results, m: &MethodResult, y_max: f64) -> Figure {
                 .or_else(|| of("combined"))
                 .map_or(0, |c| c.traces);
             Panel {
-                caption: format!("{level} N stack ({traces} traces)"),
+                caption: format!("{level} N stack ({})", plural(traces, "trace")),
                 x_label: "time from t_ref (s)".to_owned(),
                 y_label: "score / γ (1 = threshold)".to_owned(),
                 x_range: super::harness::PLOT_RANGE_SECS,

@@ -569,8 +569,10 @@ pub fn train_on(
     };
     if epochs {
         eprintln!(
-            "{step} trained in {:.1} s ({} epochs, best validation loss {:.5})",
-            info.secs, info.epochs, info.best_val_loss
+            "{step} trained in {:.1} s ({}, best validation loss {:.5})",
+            info.secs,
+            crate::report::figures::plural(info.epochs, "epoch"),
+            info.best_val_loss
         );
     } else {
         eprintln!(

@@ -91,7 +91,10 @@ pub fn fa_t_explanation(r: &Results) -> String {
                  confirmed alarm on the calibration runs, so on those runs FA_t is 0 by \
                  construction (and under an FA_t budget at most the budget); a held-out run of \
                  the same kind is other motion, and its score can reach above γ where the \
-                 calibration run's did not. The task-matched γ_T is calibrated on task-matched \
+                 calibration run's did not. Broad runs in particular follow seeded random \
+                 waypoints: the held-out broad run passes through poses, speeds and \
+                 accelerations that the broad calibration run (a single run on the ARX) never \
+                 reached, so γ_br, which that run alone sets, need not cover it. The task-matched γ_T is calibrated on task-matched \
                  motion only: its broad FA_t shows what that threshold does on broad motion it \
                  never saw, and is expected to be the larger; γ_B = max(γ_T, γ_br) is the \
                  threshold meant for broad motion."
