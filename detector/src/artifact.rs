@@ -335,9 +335,9 @@ impl ModelArtifact {
             return Err(Error::InvalidConfig {
                 field: "temporal",
                 message: format!(
-                    "the {} filter smooths f̂; aggregation {:?} has none",
+                    "the {} filter smooths f̂; aggregation {} has none",
                     filter.name(),
-                    self.config.aggregation
+                    self.config.aggregation.name()
                 ),
             });
         }
@@ -451,9 +451,10 @@ impl ModelArtifact {
                 what,
                 "joint_names",
                 format!(
-                    "{} joints, the model has {} ({want:?})",
+                    "{} joints, the model has {} ({})",
                     joint_names.len(),
-                    want.len()
+                    want.len(),
+                    want.join(", ")
                 ),
             ));
         }
@@ -663,9 +664,9 @@ fn config_chain(c: &ArtifactConfig) -> Result<Chain> {
             Path::new(CONFIG_FILE),
             "joint_names",
             format!(
-                "{:?} differ from the URDF chain's {:?}",
-                c.joint_names,
-                chain.joint_names()
+                "{} differ from the URDF chain's {}",
+                c.joint_names.join(", "),
+                chain.joint_names().join(", ")
             ),
         ));
     }
@@ -723,9 +724,9 @@ fn check_config(path: &Path, c: &ArtifactConfig) -> Result<()> {
                 path,
                 "temporal",
                 format!(
-                    "the {} filter smooths the fitted force f̂; aggregation {:?} has none",
+                    "the {} filter smooths the fitted force f̂; aggregation {} has none",
                     t.filter.name(),
-                    c.aggregation
+                    c.aggregation.name()
                 ),
             ));
         }

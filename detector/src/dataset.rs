@@ -253,11 +253,20 @@ impl RunData {
     pub fn timing_note(&self) -> Option<String> {
         (!self.bad_intervals.is_empty()).then(|| {
             format!(
-                "{}: {} timing fault(s) (gap, duplicate or reversed time) at sample(s) {:?}; \
+                "{}: {} timing fault(s) (gap, duplicate or reversed time) at sample(s) {}{}; \
                  no window crosses them",
                 self.path.display(),
                 self.bad_intervals.len(),
-                &self.bad_intervals[..self.bad_intervals.len().min(8)]
+                self.bad_intervals[..self.bad_intervals.len().min(8)]
+                    .iter()
+                    .map(usize::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                if self.bad_intervals.len() > 8 {
+                    ", …"
+                } else {
+                    ""
+                }
             )
         })
     }

@@ -53,7 +53,12 @@ pub enum Error {
         name: String,
     },
     /// A weights file holds a tensor with a shape the model's configuration does not imply.
-    #[error("{}: tensor `{name}` has shape {got:?}, the model needs {expected:?}", path.display())]
+    #[error(
+        "{}: tensor `{name}` has shape {}, the model needs {}",
+        path.display(),
+        shape_text(got),
+        shape_text(expected)
+    )]
     MisshapedTensor {
         /// The weights file.
         path: PathBuf,
@@ -180,3 +185,15 @@ pub enum Error {
 
 /// The result type of the detector crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// A tensor shape as `3 × 4` (`scalar` for no dimensions).
+fn shape_text(shape: &[usize]) -> String {
+    if shape.is_empty() {
+        return "scalar".to_owned();
+    }
+    shape
+        .iter()
+        .map(usize::to_string)
+        .collect::<Vec<_>>()
+        .join(" × ")
+}

@@ -252,9 +252,9 @@ pub fn train_method(
             return Err(Error::Data {
                 path: r.path.clone(),
                 message: format!(
-                    "joints {:?} are not the chain's {:?}",
-                    r.meta.joint_names,
-                    chain.joint_names()
+                    "joints {} are not the chain's {}",
+                    r.meta.joint_names.join(", "),
+                    chain.joint_names().join(", ")
                 ),
             });
         }

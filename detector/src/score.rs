@@ -25,6 +25,16 @@ pub enum Aggregation {
 }
 
 impl Aggregation {
+    /// Its name in words.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::WeightedJacobian => "weighted Jacobian fit",
+            Self::UnweightedJacobian => "unweighted Jacobian fit",
+            Self::StandardizedNorm => "standardised residual norm",
+            Self::L1 => "L1 residual norm",
+        }
+    }
+
     /// Whether the aggregation produces an equivalent end-effector force.
     pub fn has_force(self) -> bool {
         matches!(self, Self::WeightedJacobian | Self::UnweightedJacobian)

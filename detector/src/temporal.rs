@@ -171,7 +171,10 @@ impl TemporalFilterState {
         if !t_secs.is_finite() || v.iter().any(|x| !x.is_finite()) {
             return Err(Error::Data {
                 path: Default::default(),
-                message: format!("temporal filter: non-finite sample at t = {t_secs} s: {v:?}"),
+                message: format!(
+                    "temporal filter: non-finite sample at t = {t_secs} s: [{}]",
+                    v.iter().map(f64::to_string).collect::<Vec<_>>().join(", ")
+                ),
             });
         }
         let Some(last) = self.last_t_secs else {

@@ -225,9 +225,9 @@ pub(crate) fn check_runs(runs: &[&RunData]) -> Result<Vec<String>> {
             return Err(Error::Data {
                 path: r.path.clone(),
                 message: format!(
-                    "joints {:?} differ from {:?} of {}",
-                    r.meta.joint_names,
-                    names,
+                    "joints {} differ from {} of {}",
+                    r.meta.joint_names.join(", "),
+                    names.join(", "),
                     first.path.display()
                 ),
             });

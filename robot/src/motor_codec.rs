@@ -53,6 +53,16 @@ pub enum MotorKind {
     EcA4310,
 }
 
+impl std::fmt::Display for MotorKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::DmJ4340 => "Damiao DM-J4340",
+            Self::DmJ4310 => "Damiao DM-J4310",
+            Self::EcA4310 => "Encos EC-A4310",
+        })
+    }
+}
+
 impl MotorKind {
     /// The ranges ARX flashes (arx5-sdk `arx_can.h`): DM P ±12.5, V ±45, KP 0..500, KD 0..5,
     /// T ±18; EC POS ±12.5, SPD ±18, KP 0..500, KD 0..5, I ±30 A.

@@ -55,8 +55,9 @@ impl ReplayArm {
                     return Err(Error::Urdf {
                         origin,
                         message: format!(
-                            "the URDF's chain has joints {:?}; the recording's are {names:?}",
-                            limits.names()
+                            "the URDF's chain has joints {}; the recording's are {}",
+                            limits.names().join(", "),
+                            names.join(", ")
                         ),
                     });
                 }

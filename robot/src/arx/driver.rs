@@ -244,7 +244,7 @@ impl<B: CanBus> ArxDriver<B> {
         let silent: Vec<String> = motors
             .iter()
             .filter(|m| m.latest.is_none())
-            .map(|m| format!("{} ({:?})", m.id, m.kind))
+            .map(|m| format!("{} ({})", m.id, m.kind))
             .collect();
         if !silent.is_empty() {
             return Err(Error::Can {
@@ -608,7 +608,7 @@ impl<B: CanBus> Arm for ArxDriver<B> {
         if let SdkMode::Damping(cause) = self.sdk.mode() {
             return Err(Error::Arm {
                 message: format!(
-                    "the ARX driver is in damping ({cause:?}); the command was not sent"
+                    "the ARX driver is in damping ({cause}); the command was not sent"
                 ),
             });
         }

@@ -165,6 +165,28 @@ pub enum DampingCause {
     Requested,
 }
 
+impl std::fmt::Display for DampingCause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::OverCurrent { joint } => {
+                write!(f, "over-current on joint {joint} (zero-based index)")
+            }
+            Self::Sanity { joint } => write!(f, "an implausible reading of joint {joint}"),
+            Self::LostFeedback { joint } => {
+                write!(f, "lost or stale feedback from the motor of joint {joint}")
+            }
+            Self::MotorFault { joint, code } => {
+                write!(
+                    f,
+                    "the motor of joint {joint} reported fault code 0x{code:X}"
+                )
+            }
+            Self::DetectorFault => write!(f, "the contact detector's input became unusable"),
+            Self::Requested => write!(f, "damping was requested"),
+        }
+    }
+}
+
 /// The controller's mode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SdkMode {

@@ -78,8 +78,10 @@ pub fn read_ground_truth(path: &Path) -> Result<GroundTruth> {
                     [v] if *v == 1.0 => true,
                     [v] if *v == 0.0 => false,
                     other => {
+                        let held: Vec<String> = other.iter().map(f64::to_string).collect();
                         return Err(err(format!(
-                            "`{topic}` message {i} holds {other:?}; expected one value, 0 or 1"
+                            "`{topic}` message {i} holds [{}]; expected one value, 0 or 1",
+                            held.join(", ")
                         )));
                     }
                 };

@@ -108,12 +108,12 @@ impl RecordingMeta {
         }
         let names = get(KEY_JOINT_NAMES)?;
         let joint_names: Vec<String> = serde_json::from_str(names).map_err(|e| {
-            format!("metadata `joint_names` = {names:?} is not a JSON array of strings: {e}")
+            format!("metadata `joint_names` = `{names}` is not a JSON array of strings: {e}")
         })?;
         let period = get(KEY_SAMPLE_PERIOD)?;
         let sample_period_secs: f64 = period
             .parse()
-            .map_err(|_| format!("metadata `sample_period_secs` = {period:?} is not a number"))?;
+            .map_err(|_| format!("metadata `sample_period_secs` = `{period}` is not a number"))?;
         let meta = Self {
             robot: get(KEY_ROBOT)?.clone(),
             joint_names,

@@ -276,7 +276,9 @@ fn joint_order(got: &[String], expected: &[String]) -> Result<Option<Vec<usize>>
     match order {
         Some(o) if got.len() == expected.len() => Ok(Some(o)),
         _ => Err(format!(
-            "names joints {got:?}; the recording's joints are {expected:?}"
+            "names joints {}; the recording's joints are {}",
+            got.join(", "),
+            expected.join(", ")
         )),
     }
 }

@@ -707,7 +707,7 @@ fn damaged_messages_and_metadata_are_named() {
                 cdr_joint_state(0, &["x", "y"], &[0.0; 2], &[0.0; 2], &[0.0; 2]),
             )],
             Some(copre_metadata()),
-            "the recording's joints are [\"a\", \"b\"]",
+            "names joints x, y; the recording's joints are a, b",
         ),
         (
             vec![("/joint_states", 0, ok(0))],
