@@ -890,13 +890,14 @@ pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
         },
         methods,
         notes: standard_notes(ds),
+        rate_plot: None,
     };
     results.timing.total_secs = start.elapsed().as_secs_f64();
     crate::report::write_outputs(&a.out, &mut results)?;
     for m in &results.methods {
         for c in &m.calibrations {
             println!(
-                "{:<24} {:<8} F90 {:>5} N  recall {:>5} % [{}–{}]  FA_t task {} % broad {} %",
+                "{:<24} {:<8} F90 {:>5} N  recall {:>5} % (95 % CI {}–{} %)  FA_t task {} % broad {} %",
                 m.label,
                 c.name,
                 c.f90.to_string(),

@@ -25,6 +25,15 @@ pub fn ratio3(x: f64) -> String {
     }
 }
 
+/// Seeds as `7, 17, 27`.
+pub fn join_seeds(seeds: &[u64]) -> String {
+    seeds
+        .iter()
+        .map(u64::to_string)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 fn opt1(x: Option<f64>) -> String {
     x.map_or_else(|| "–".to_owned(), |v| format!("{v:.1}"))
 }
@@ -72,6 +81,50 @@ pub fn data_table(s: &mut String, rows: &[crate::report::results::DataRow]) {
     }
 }
 
+/// Why a calibration that had no confirmed alarm can show a non-zero FA_t: the FA_t columns
+/// are measured on held-out runs, never on the runs γ was calibrated on; and γ_T is calibrated
+/// on task-matched motion only. Names the rows this applies to.
+pub fn fa_t_explanation(r: &Results) -> String {
+    let mut s = "Why an FA_t can be above zero although the calibration reported none: every \
+                 FA_t above is measured on the held-out contact-free runs, never on the \
+                 calibration runs. Under the zero-alarm rule γ is the lowest threshold with no \
+                 confirmed alarm on the calibration runs, so on those runs FA_t is 0 by \
+                 construction (and under an FA_t budget at most the budget); a held-out run of \
+                 the same kind is other motion, and its score can reach above γ where the \
+                 calibration run's did not. Broad runs in particular follow seeded random \
+                 waypoints: the held-out broad run passes through poses, speeds and \
+                 accelerations that the broad calibration run (a single run on the ARX) never \
+                 reached, so γ_br, which that run alone sets, need not cover it. The task-matched γ_T is calibrated on task-matched \
+                 motion only: its broad FA_t shows what that threshold does on broad motion it \
+                 never saw, and is expected to be the larger; γ_B = max(γ_T, γ_br) is the \
+                 threshold meant for broad motion."
+        .to_owned();
+    let rows: Vec<String> = r
+        .methods
+        .iter()
+        .flat_map(|m| {
+            m.calibrations
+                .iter()
+                .filter(|c| c.fa_t_broad > 0.0 || c.fa_t_task > 0.0)
+                .map(move |c| {
+                    format!(
+                        "{} {} (task {} %, broad {} %)",
+                        m.label,
+                        c.name,
+                        pct2(c.fa_t_task),
+                        pct2(c.fa_t_broad)
+                    )
+                })
+        })
+        .collect();
+    if rows.is_empty() {
+        s.push_str(" Here no row has a held-out alarm.\n");
+    } else {
+        let _ = writeln!(s, " Rows with held-out alarms here: {}.", rows.join("; "));
+    }
+    s
+}
+
 /// The report's text.
 pub fn render(r: &Results) -> String {
     let mut s = String::new();
@@ -87,11 +140,11 @@ pub fn render(r: &Results) -> String {
     );
     let _ = writeln!(
         s,
-        "Simulated {} (robot instance seed {}), model seeds {:?}, total time {:.1} s. Every \
+        "Simulated {} (robot instance seed {}), model seeds {}, total time {:.1} s. Every \
          number below is in `results.json`.\n",
         r.robot.to_uppercase(),
         r.settings.instance_seed,
-        r.seeds,
+        join_seeds(&r.seeds),
         r.timing.total_secs
     );
     let _ = writeln!(s, "## Commands\n\n```");
@@ -200,6 +253,7 @@ pub fn render(r: &Results) -> String {
         }
     }
     let _ = writeln!(s);
+    let _ = writeln!(s, "{}", fa_t_explanation(r));
 
     let _ = writeln!(s, "## Beyond the paper: simulator ground truth\n");
     let _ = writeln!(
@@ -297,35 +351,69 @@ pub fn render(r: &Results) -> String {
     let _ = writeln!(s, "## Thresholds\n");
     let _ = writeln!(
         s,
+        "In each method's score unit: N for an equivalent end-effector force ‖f̂‖, N·m for a \
+         torque-residual norm, none for a dimensionless score.\n"
+    );
+    let _ = writeln!(
+        s,
         "| method | seed | fold | γ_T | γ_br | γ_B |\n|---|---:|---:|---:|---:|---:|"
     );
     for m in &r.methods {
+        let u = |v: f64| match m.score_unit.as_str() {
+            "" | "1" => format!("{v:.4}"),
+            unit => format!("{v:.4} {unit}"),
+        };
         for g in &m.gammas {
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {:.4} | {:.4} | {:.4} |",
+                "| {} | {} | {} | {} | {} | {} |",
                 m.label,
                 g.seed,
                 g.fold.map_or_else(|| "–".to_owned(), |f| f.to_string()),
-                g.gamma_t,
-                g.gamma_br,
-                g.gamma_b
+                u(g.gamma_t),
+                u(g.gamma_br),
+                u(g.gamma_b)
             );
         }
     }
     let _ = writeln!(s);
 
     let _ = writeln!(s, "## Plots\n");
+    if let Some(p) = &r.rate_plot {
+        let _ = writeln!(
+            s,
+            "**Detection rate against sliding resistance** (`{p}`, the paper's main figure): \
+             one line per method, the task-matched calibration on the left and the combined one \
+             on the right; the dotted line is the 90 % of F90.\n\n![detection rate]({p})\n"
+        );
+    }
     let _ = writeln!(
         s,
-        "Threshold-normalised score s/γ against time from t_ref (s), trials at 0.04 m/s: mean \
-         line and 10–90 % band over trials and seeds; orange: task-matched γ_T, blue: combined \
-         γ_B; dashed black: threshold 1; grid every 0.5 s and every unit of s/γ, the dark vertical \
-         line is t_ref. One panel per reference sliding resistance (labelled in N).\n"
+        "**Score around contact** (`plots/METHOD.png`): the threshold-normalised score s/γ \
+         against time from t_ref (s), trials at {} m/s, one panel per reference sliding \
+         resistance: mean line and 10–90 % band over trials and seeds; orange (solid): \
+         task-matched γ_T, blue (dashed): combined γ_B, so where γ_B = γ_T the blue line lies \
+         dashed on the orange one; dashed black: the threshold s/γ = 1. Every method's plot has \
+         the same y range.\n\n**Score traces** (`plots/traces_METHOD.png`): the raw score, in \
+         the method's unit, of one contact trial per stack (first seed), with γ_T and γ_B, the \
+         engine's contact intervals shaded and the confirmations marked. Methods whose scores \
+         share a unit share the y range.\n",
+        super::harness::PLOT_SPEED_M_S
     );
     for m in &r.methods {
         if let Some(p) = &m.plot {
-            let _ = writeln!(s, "**{}** (`{p}`)\n\n![{}]({p})\n", m.label, m.name);
+            let _ = writeln!(
+                s,
+                "**{}**: score around contact (`{p}`)\n\n![{} score around contact]({p})\n",
+                m.label, m.label
+            );
+        }
+        if let Some(p) = &m.trace_plot {
+            let _ = writeln!(
+                s,
+                "**{}**: score traces (`{p}`)\n\n![{} score traces]({p})\n",
+                m.label, m.label
+            );
         }
     }
 
@@ -340,10 +428,16 @@ pub fn render(r: &Results) -> String {
     );
     for m in &r.methods {
         for t in &m.training {
+            // The model-based baselines are fitted in one pass, with no epochs.
+            let (epochs, best) = if t.epochs == 0 {
+                ("fitted (no epochs)".to_owned(), "–".to_owned())
+            } else {
+                (t.epochs.to_string(), t.best_epoch.to_string())
+            };
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {:.5} | {} | {:.1} |",
-                m.label, t.seed, t.epochs, t.best_epoch, t.best_val_loss, t.train_windows, t.secs
+                "| {} | {} | {epochs} | {best} | {:.5} | {} | {:.1} |",
+                m.label, t.seed, t.best_val_loss, t.train_windows, t.secs
             );
         }
     }
