@@ -471,7 +471,7 @@ pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
 fn print_prediction(p: &FaPrediction) {
     println!(
         "  expected on new contact-free data like these: FA_t {:.3} % (95 % interval {:.3}–{:.3} %), \
-         {:.1} alarms per hour ({:.1}–{:.1})",
+         {:.1} alarms per hour (95 % interval {:.1}–{:.1} per hour)",
         100.0 * p.fa_t,
         100.0 * p.fa_t_interval.0,
         100.0 * p.fa_t_interval.1,
@@ -519,6 +519,8 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
         stretches.push((start, end, peak, f));
     };
     let mut last_t = 0.0;
+    // The fault and event lines, printed in time order once the run is read.
+    let mut lines: Vec<(f64, String)> = Vec::new();
     // A run of faulty samples prints one line: its span and the first sample's fault.
     let mut fault_run: Option<(f64, copre_detector::FaultKind)> = None;
     for o in &outs {
@@ -529,9 +531,12 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
             }
             (Decision::Fault(_), Some(_)) => faults += 1,
             (_, Some((start, kind))) => {
-                println!(
-                    "fault {start:.3} s – {last_t:.3} s: {kind}; no contact is scored meanwhile"
-                );
+                lines.push((
+                    start,
+                    format!(
+                        "fault {start:.3} s – {last_t:.3} s: {kind}; no contact is scored meanwhile"
+                    ),
+                ));
                 fault_run = None;
             }
             (_, None) => {}
@@ -563,7 +568,10 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
         end_event(s, last_t, p, f);
     }
     if let Some((start, kind)) = fault_run {
-        println!("fault {start:.3} s – {last_t:.3} s: {kind}; no contact is scored meanwhile");
+        lines.push((
+            start,
+            format!("fault {start:.3} s – {last_t:.3} s: {kind}; no contact is scored meanwhile"),
+        ));
     }
     let events = merge_events(&stretches, a.merge_secs);
     for e in &events {
@@ -576,18 +584,25 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
         } else {
             String::new()
         };
-        println!(
-            "contact {:.3} s – {:.3} s ({:.2} s): peak score {} = {:.2} × γ, f̂ at the peak \
-             ({:.2}, {:.2}, {:.2}) N{merged}",
+        lines.push((
             e.start_secs,
-            e.end_secs,
-            e.end_secs - e.start_secs,
-            with_unit(e.peak_normalized * gamma, 3, unit),
-            e.peak_normalized,
-            f[0],
-            f[1],
-            f[2]
-        );
+            format!(
+                "contact {:.3} s – {:.3} s ({:.2} s): peak score {} = {:.2} × γ, f̂ at the peak \
+                 ({:.2}, {:.2}, {:.2}) N{merged}",
+                e.start_secs,
+                e.end_secs,
+                e.end_secs - e.start_secs,
+                with_unit(e.peak_normalized * gamma, 3, unit),
+                e.peak_normalized,
+                f[0],
+                f[1],
+                f[2]
+            ),
+        ));
+    }
+    lines.sort_by(|x, y| x.0.total_cmp(&y.0));
+    for (_, line) in &lines {
+        println!("{line}");
     }
     println!(
         "{} contact event(s), {faults} faulty sample(s); threshold γ = {}; confirmations less \
