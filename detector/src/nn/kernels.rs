@@ -492,14 +492,15 @@ pub(crate) fn dot(a: &[f32], b: &[f32]) -> f32 {
 /// eˣ to about 2 ulp for x in [-87, 88] (clamped outside), branch-free so loops over it
 /// vectorise. Cody–Waite reduction x = n·ln2 + r, |r| ≤ ln2/2, then a degree-7 Taylor polynomial
 /// (truncation error below 6e-9 relative) and 2ⁿ assembled in the exponent bits.
-#[inline]
+#[inline(always)]
 pub(crate) fn exp(x: f32) -> f32 {
     const LN2_HI: f32 = 0.693_145_75;
     const LN2_LO: f32 = 1.428_606_8e-6;
     // 1.5·2²³: adding and subtracting it rounds to the nearest integer without a call.
     const ROUND: f32 = 12_582_912.0;
     let x = x.clamp(-87.0, 88.0);
-    let n = (x * std::f32::consts::LOG2_E + ROUND) - ROUND;
+    let k = x * std::f32::consts::LOG2_E + ROUND;
+    let n = k - ROUND;
     let r = (x - n * LN2_HI) - n * LN2_LO;
     let mut p = 1.0 / 5040.0;
     p = p * r + 1.0 / 720.0;
@@ -509,7 +510,11 @@ pub(crate) fn exp(x: f32) -> f32 {
     p = p * r + 0.5;
     p = p * r + 1.0;
     p = p * r + 1.0;
-    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    // n = k − ROUND is an integer in [−126, 127] and k lies in ROUND's binade, where the ulp is
+    // 1: its bits are ROUND's plus n (integer arithmetic, which vectorises where the float to
+    // integer conversion does not).
+    let n_int = k.to_bits().wrapping_sub(ROUND.to_bits()).wrapping_add(127);
+    let scale = f32::from_bits(n_int << 23);
     p * scale
 }
 
