@@ -22,10 +22,10 @@ use crate::families::common::{
     check_sets, check_window, fit_normalizer, residual_stats, summary, tail,
 };
 use crate::families::fit::{Objective, fit};
-use crate::families::shards::{chunked_mean_loss, loss_sharded, map_parallel};
+use crate::families::shards::{ShardPool, chunked_mean_loss, loss_sharded, map_parallel};
 use crate::method::{Fitted, MethodConfig, RobotKind};
 use crate::method_predictor::MethodPredictor;
-use crate::nn::{Grads, Linear, Lstm, LstmCache, ParamStore, Weights, default_threads};
+use crate::nn::{Grads, Linear, Lstm, LstmCache, OutputGrad, ParamStore, Weights, default_threads};
 use crate::predictor::TorquePredictor;
 use crate::train::{EpochReport, windows_of};
 use crate::{Error, Result};
@@ -144,13 +144,11 @@ fn raw_input(s: &Sample, out: &mut Vec<f32>) {
 pub(crate) struct NextWork {
     x: Vec<f32>,
     cache: LstmCache,
-    last: Vec<f32>,
     a1: Vec<f32>,
     out: Vec<f32>,
     d_out: Vec<f32>,
     d_a1: Vec<f32>,
     d_last: Vec<f32>,
-    d_seq: Vec<f32>,
 }
 
 /// The NEXT network.
@@ -254,22 +252,12 @@ impl NextPredictor {
 
     /// Forward of `nb` windows whose inputs are in `w.x`; z-scored torques in `w.out`.
     fn forward(&self, p: &[f32], nb: usize, w: &mut NextWork) {
-        let (l, hd, hh, d) = (
-            self.arch.history,
-            self.arch.hidden,
-            self.arch.head,
-            self.arch.joints,
-        );
+        let (l, hh, d) = (self.arch.history, self.arch.head, self.arch.joints);
         self.lstm
             .forward(Weights::new(p), &w.x, nb, l, &mut w.cache);
-        let seq = w.cache.output();
-        w.last.clear();
-        for b in 0..nb {
-            w.last
-                .extend_from_slice(&seq[((b + 1) * l - 1) * hd..(b + 1) * l * hd]);
-        }
         w.a1.resize(nb * hh, 0.0);
-        self.fc1.forward(Weights::new(p), &w.last, nb, &mut w.a1);
+        self.fc1
+            .forward(Weights::new(p), w.cache.last_output(), nb, &mut w.a1);
         for v in &mut w.a1 {
             *v = v.max(0.0);
         }
@@ -289,16 +277,19 @@ impl NextPredictor {
             }
         }
         w.d_last.resize(nb * hd, 0.0);
-        self.fc1
-            .backward(p, &w.last, &w.d_a1, nb, g, Some((&mut w.d_last, false)));
-        w.d_seq.clear();
-        w.d_seq.resize(nb * l * hd, 0.0);
-        for b in 0..nb {
-            w.d_seq[((b + 1) * l - 1) * hd..(b + 1) * l * hd]
-                .copy_from_slice(&w.d_last[b * hd..(b + 1) * hd]);
-        }
-        self.lstm
-            .backward(p, &w.x, nb, l, &mut w.cache, &w.d_seq, g, None);
+        self.fc1.backward(
+            p,
+            w.cache.last_output(),
+            &w.d_a1,
+            nb,
+            g,
+            Some((&mut w.d_last, false)),
+        );
+        let d_out = OutputGrad {
+            from_step: l - 1,
+            d: &w.d_last,
+        };
+        self.lstm.backward(p, &mut w.cache, d_out, g, None);
     }
 
     fn denorm(&self, z: &[f32]) -> Vec<f64> {
@@ -362,15 +353,20 @@ fn loss_sum(kind: NextLoss, pred: &[f32], y: &[f32], scale: f32, d: &mut Vec<f32
 }
 
 /// A run's z-scored inputs and torques per sample.
-struct NextRun {
-    x: Vec<f32>,
-    tau: Vec<f32>,
+pub(crate) struct NextRun {
+    /// Inputs `[q, q̇, q_cmd − q]`, one row of 3d per sample.
+    pub(crate) x: Vec<f32>,
+    /// Torques, one row of d per sample.
+    pub(crate) tau: Vec<f32>,
 }
 
-struct NextObjective<'a> {
-    net: NextPredictor,
-    train: &'a [NextRun],
-    val: &'a [NextRun],
+/// The network with its data, for the training loop (and the speed bench).
+pub(crate) struct NextObjective<'a> {
+    pub(crate) net: NextPredictor,
+    pub(crate) train: &'a [NextRun],
+    pub(crate) val: &'a [NextRun],
+    /// The shards' buffers, kept between steps.
+    pub(crate) pool: ShardPool<NextWork>,
 }
 
 impl NextObjective<'_> {
@@ -398,7 +394,7 @@ impl NextObjective<'_> {
             }
             loss
         };
-        let total = loss_sharded(net.threads, windows.len(), grads, shard);
+        let total = loss_sharded(&self.pool, net.threads, windows.len(), grads, shard);
         total / n.max(1) as f64
     }
 }
@@ -515,6 +511,7 @@ pub(crate) fn train_next(
         net,
         train: &tn,
         val: &vn,
+        pool: ShardPool::default(),
     };
     let result = fit(
         &mut obj,

@@ -20,11 +20,11 @@ use crate::families::fit::{
     NormRun, Objective, assemble, final_torque, fit, normalize_runs, push_window,
 };
 use crate::families::mlp::family_spec;
-use crate::families::shards::{chunked_mean_loss, loss_sharded, map_parallel};
+use crate::families::shards::{ShardPool, chunked_mean_loss, loss_sharded, map_parallel};
 use crate::method::{Fitted, MethodConfig};
 use crate::method_predictor::MethodPredictor;
 use crate::nn::{
-    Grads, Gru, GruCache, Linear, ParamStore, Weights, WindowBatch, default_threads,
+    Grads, Gru, GruCache, Linear, OutputGrad, ParamStore, Weights, WindowBatch, default_threads,
     group_mean_weights,
 };
 use crate::predictor::TorquePredictor;
@@ -208,11 +208,14 @@ impl GruPredictor {
         debug_assert_eq!(w.tokens.len(), nb * steps * tok);
         self.gru
             .forward(Weights::new(p), &w.tokens, nb, steps, &mut w.cache);
+        // The outputs of the H query steps, window by window (the GRU's are time major).
         let out = w.cache.output();
         w.last.clear();
         for b in 0..nb {
-            w.last
-                .extend_from_slice(&out[(b * steps + l) * hd..(b + 1) * steps * hd]);
+            for s in l..steps {
+                w.last
+                    .extend_from_slice(&out[(s * nb + b) * hd..(s * nb + b + 1) * hd]);
+            }
         }
         w.pred.resize(nb * h * sx, 0.0);
         self.head
@@ -233,7 +236,7 @@ impl GruPredictor {
     /// Backward from `w.d_pred` after [`Self::forward`] of `nb` windows: gradients into `g`.
     fn backward(&self, p: &[f32], nb: usize, w: &mut GruWork, g: &mut [f32]) {
         let a = &self.arch;
-        let (l, h, hd, steps) = (a.history_steps, a.horizon_steps, a.hidden, a.steps());
+        let (l, h, hd) = (a.history_steps, a.horizon_steps, a.hidden);
         w.d_last.resize(nb * h * hd, 0.0);
         self.head.backward(
             p,
@@ -243,14 +246,19 @@ impl GruPredictor {
             g,
             Some((&mut w.d_last, false)),
         );
-        w.d_out.clear();
-        w.d_out.resize(nb * steps * hd, 0.0);
+        // Only the H query steps have a gradient; time major, as the GRU takes it.
+        w.d_out.resize(nb * h * hd, 0.0);
         for b in 0..nb {
-            w.d_out[(b * steps + l) * hd..(b + 1) * steps * hd]
-                .copy_from_slice(&w.d_last[b * h * hd..(b + 1) * h * hd]);
+            for s in 0..h {
+                w.d_out[(s * nb + b) * hd..(s * nb + b + 1) * hd]
+                    .copy_from_slice(&w.d_last[(b * h + s) * hd..(b * h + s + 1) * hd]);
+            }
         }
-        self.gru
-            .backward(p, &w.tokens, nb, steps, &mut w.cache, &w.d_out, g, None);
+        let d_out = OutputGrad {
+            from_step: l,
+            d: &w.d_out,
+        };
+        self.gru.backward(p, &mut w.cache, d_out, g, None);
     }
 
     /// One window's final-step torque.
@@ -339,13 +347,16 @@ pub(crate) fn weighted_se(
     total
 }
 
-/// The GRU with its data, for the training loop.
-struct GruObjective<'a> {
-    net: GruPredictor,
-    train: &'a [NormRun],
-    val: &'a [NormRun],
-    spec: WindowSpec,
-    weights: Vec<f32>,
+/// The GRU with its data, for the training loop (and the speed bench).
+pub(crate) struct GruObjective<'a> {
+    pub(crate) net: GruPredictor,
+    pub(crate) train: &'a [NormRun],
+    pub(crate) val: &'a [NormRun],
+    pub(crate) spec: WindowSpec,
+    /// Loss weights of the state's columns.
+    pub(crate) weights: Vec<f32>,
+    /// The shards' buffers, kept between steps.
+    pub(crate) pool: ShardPool<GruWork>,
 }
 
 impl GruObjective<'_> {
@@ -374,7 +385,7 @@ impl GruObjective<'_> {
             }
             se
         };
-        let se = loss_sharded(net.threads, windows.len(), grads, shard);
+        let se = loss_sharded(&self.pool, net.threads, windows.len(), grads, shard);
         se / rows.max(1) as f64
     }
 }
@@ -430,6 +441,7 @@ pub(crate) fn train_gru(
         val: &vn,
         spec,
         weights: group_mean_weights(&[(d, cfg.train.alpha_q), (d, cfg.train.alpha_qd), (d, 1.0)]),
+        pool: ShardPool::default(),
     };
     let result = fit(
         &mut obj,

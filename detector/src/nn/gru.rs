@@ -4,15 +4,21 @@
 //! Per layer and step, with gates ordered (r, z, n) in the packed weights as PyTorch orders them:
 //! `r = σ(W_ir x + b_ir + W_hr h + b_hr)`, `z = σ(W_iz x + b_iz + W_hz h + b_hz)`,
 //! `n = tanh(W_in x + b_in + r ⊙ (W_hn h + b_hn))`, `h' = (1 − z) ⊙ n + z ⊙ h`.
-//! The input projections of all steps are one matrix product; only the recurrent one is per step.
+//!
+//! Laid out time major like [`super::Lstm`]: the input projections of all steps are one matrix
+//! product; each step's recurrent projection `W_hh h_{t−1} + b_hh` goes into its own block (kept
+//! for the backward pass) and the fused gate kernel ([`super::cells`]) runs over the step; the
+//! weight gradients of all steps are one product each after the backward recursion.
 
 use rand_chacha::ChaCha8Rng;
 
+use super::cells::{gru_step_backward, gru_step_forward};
 use super::init::Init;
-use super::linear::{WeightRef, affine_backward, affine_forward, split_weight_bias};
+use super::kernels::{add_column_sums, transpose};
+use super::linear::split_weight_bias;
 use super::matmul::{MatRef, matmul};
 use super::params::{ParamId, ParamStore, Weights};
-use super::recurrent::{sigmoid, step_affine, step_rows};
+use super::recurrent::{OutputGrad, to_batch_first, to_time_major};
 
 /// One GRU layer's tensors: `weight_ih_l{k}` `[3H, in]`, `weight_hh_l{k}` `[3H, H]`, and the two
 /// biases `[3H]`.
@@ -25,36 +31,42 @@ struct GruLayer {
     d_in: usize,
 }
 
-/// What one layer's backward pass needs: gate values and the outputs, per token.
+/// What one layer's backward pass needs, per token, time major.
 #[derive(Clone, Debug, Default)]
 struct GruLayerCache {
     /// Input projections plus `b_ih`, `(N, 3H)`.
     gi: Vec<f32>,
+    /// Recurrent projections `W_hh h_{t−1} + b_hh`, `(N, 3H)`.
+    gh: Vec<f32>,
     r: Vec<f32>,
     z: Vec<f32>,
     n: Vec<f32>,
-    /// `W_hn h + b_hn` of the previous state, `(N, H)`.
-    gh_n: Vec<f32>,
-    /// The previous state of each token (zeros at t = 0), `(N, H)`.
-    h_prev: Vec<f32>,
     /// The layer's output, `(N, H)`.
     h: Vec<f32>,
 }
 
-/// Activations of a [`Gru`] forward pass, kept for the backward pass.
+/// Activations of a [`Gru`] forward pass, kept for the backward pass, and the buffers of both
+/// passes (reused from call to call).
 #[derive(Clone, Debug, Default)]
 pub struct GruCache {
     layers: Vec<GruLayerCache>,
-    gh: Vec<f32>,
+    /// The input sequence, time major.
+    x: Vec<f32>,
+    nb: usize,
+    steps: usize,
+    /// Zeros, `(nb, H)`: the state before the first step.
+    zeros: Vec<f32>,
+    /// `W_hhᵀ` `(H, 3H)` of the layer being run.
+    w_hh_t: Vec<f32>,
     d_gi: Vec<f32>,
     d_gh: Vec<f32>,
     d_h: Vec<f32>,
-    d_carry: Vec<f32>,
     d_in: Vec<f32>,
 }
 
 impl GruCache {
-    /// The last layer's outputs `(nb·steps) × hidden` of the last forward pass.
+    /// The last layer's outputs of the last forward pass, time major: `(steps·nb) × hidden`,
+    /// the output of sequence `b` at step `t` in row `t·nb + b`.
     pub fn output(&self) -> &[f32] {
         self.layers.last().map_or(&[], |c| &c.h[..])
     }
@@ -102,142 +114,168 @@ impl Gru {
         self.hidden
     }
 
-    /// Runs `nb` sequences of `steps` tokens (rows of `x`, `d_in` wide) through every layer; the
-    /// outputs are [`GruCache::output`].
+    /// Runs `nb` sequences of `steps` tokens (rows of `x`, batch first, `d_in` wide) through
+    /// every layer; the outputs are [`GruCache::output`].
     pub fn forward(&self, p: Weights<'_>, x: &[f32], nb: usize, steps: usize, c: &mut GruCache) {
         let hd = self.hidden;
         let rows = nb * steps;
+        let (block, gate_block) = (nb * hd, nb * 3 * hd);
+        c.nb = nb;
+        c.steps = steps;
+        c.zeros.clear();
+        c.zeros.resize(block, 0.0);
         c.layers.resize_with(self.layers.len(), Default::default);
-        c.gh.resize(nb * 3 * hd, 0.0);
+        let d_x = self.layers.first().map_or(0, |l| l.d_in);
+        to_time_major(&x[..rows * d_x], (nb, steps), d_x, &mut c.x);
         for (k, layer) in self.layers.iter().enumerate() {
             let (done, rest) = c.layers.split_at_mut(k);
-            let input = done.last().map_or(x, |prev| &prev.h[..]);
+            let input = done.last().map_or(&c.x[..], |prev| &prev.h[..]);
             let lc = &mut rest[0];
-            for v in [&mut lc.r, &mut lc.z, &mut lc.n, &mut lc.gh_n] {
+            for v in [&mut lc.r, &mut lc.z, &mut lc.n, &mut lc.h] {
                 v.resize(rows * hd, 0.0);
             }
-            lc.h_prev.resize(rows * hd, 0.0);
-            lc.h.resize(rows * hd, 0.0);
-            lc.gi.resize(rows * 3 * hd, 0.0);
-            let w_ih = WeightRef {
-                w: &p[layer.w_ih.range()],
-                wt: None,
-            };
-            let b_ih = &p[layer.b_ih.range()];
-            affine_forward(
-                w_ih,
-                Some(b_ih),
-                layer.d_in,
-                3 * hd,
-                input,
-                rows,
+            for v in [&mut lc.gi, &mut lc.gh] {
+                v.resize(rows * 3 * hd, 0.0);
+            }
+            let (b_ih, b_hh) = (&p[layer.b_ih.range()], &p[layer.b_hh.range()]);
+            for (gi, gh) in lc
+                .gi
+                .chunks_exact_mut(3 * hd)
+                .zip(lc.gh.chunks_exact_mut(3 * hd))
+            {
+                gi.copy_from_slice(b_ih);
+                gh.copy_from_slice(b_hh);
+            }
+            let w_ih = MatRef::new(&p[layer.w_ih.range()], 3 * hd, layer.d_in);
+            matmul(
                 &mut lc.gi,
+                MatRef::new(&input[..rows * layer.d_in], rows, layer.d_in),
+                w_ih.t(),
+                true,
             );
-            let (w_hh, b_hh) = (&p[layer.w_hh.range()], &p[layer.b_hh.range()]);
+            c.w_hh_t.resize(hd * 3 * hd, 0.0);
+            transpose(&mut c.w_hh_t, &p[layer.w_hh.range()], hd, 3 * hd, hd);
+            let w_hh_t = MatRef::new(&c.w_hh_t, hd, 3 * hd);
             for t in 0..steps {
-                let prev = (t > 0).then(|| step_rows(&lc.h, (nb, steps, t - 1), hd));
-                step_affine(&mut c.gh, prev, w_hh, b_hh, nb, hd);
-                for b in 0..nb {
-                    let row = b * steps + t;
-                    let gi = &lc.gi[row * 3 * hd..][..3 * hd];
-                    let gh = &c.gh[b * 3 * hd..][..3 * hd];
-                    for j in 0..hd {
-                        let at = row * hd + j;
-                        let h_prev = if t > 0 { lc.h[at - hd] } else { 0.0 };
-                        let r = sigmoid(gi[j] + gh[j]);
-                        let z = sigmoid(gi[hd + j] + gh[hd + j]);
-                        let n = (gi[2 * hd + j] + r * gh[2 * hd + j]).tanh();
-                        lc.r[at] = r;
-                        lc.z[at] = z;
-                        lc.n[at] = n;
-                        lc.gh_n[at] = gh[2 * hd + j];
-                        lc.h_prev[at] = h_prev;
-                        lc.h[at] = (1.0 - z) * n + z * h_prev;
-                    }
-                }
+                let (past, now) = lc.h.split_at_mut(t * block);
+                let gh = &mut lc.gh[t * gate_block..][..gate_block];
+                let h_prev = if t > 0 {
+                    let h_prev = &past[(t - 1) * block..];
+                    matmul(gh, MatRef::new(h_prev, nb, hd), w_hh_t, true);
+                    h_prev
+                } else {
+                    &c.zeros[..]
+                };
+                let at = t * block..(t + 1) * block;
+                gru_step_forward(
+                    &lc.gi[t * gate_block..][..gate_block],
+                    gh,
+                    h_prev,
+                    &mut lc.r[at.clone()],
+                    &mut lc.z[at.clone()],
+                    &mut lc.n[at],
+                    &mut now[..block],
+                    hd,
+                );
             }
         }
     }
 
-    /// Backward through time from `d_out` (gradient of every output, `(nb·steps) × hidden`):
-    /// accumulates parameter gradients into `g` and writes the input gradient into `dx` when
-    /// given.
-    #[allow(clippy::too_many_arguments)]
+    /// Backward through time from `d_out`, the gradient of the last layer's outputs, after
+    /// [`Self::forward`] on the same cache: accumulates parameter gradients into `g` and writes
+    /// the gradient of the input (batch first, as `x`) into `dx` when given.
     pub fn backward(
         &self,
         p: &[f32],
-        x: &[f32],
-        nb: usize,
-        steps: usize,
         c: &mut GruCache,
-        d_out: &[f32],
+        d_out: OutputGrad<'_>,
         g: &mut [f32],
         dx: Option<&mut [f32]>,
     ) {
         let hd = self.hidden;
+        let (nb, steps) = (c.nb, c.steps);
         let rows = nb * steps;
+        let (block, gate_block) = (nb * hd, nb * 3 * hd);
         let GruCache {
             layers,
+            x,
+            zeros,
             d_gi,
             d_gh,
             d_h,
-            d_carry,
             d_in,
             ..
         } = c;
         d_gi.resize(rows * 3 * hd, 0.0);
         d_gh.resize(rows * 3 * hd, 0.0);
-        d_carry.resize(2 * nb * hd, 0.0);
-        d_h.clear();
-        d_h.extend_from_slice(&d_out[..rows * hd]);
+        d_out.expand((nb, steps), hd, d_h);
         let mut dx = dx;
         for (k, layer) in self.layers.iter().enumerate().rev() {
             let lc = &layers[k];
-            let w_hh = &p[layer.w_hh.range()];
-            let (carry, back) = d_carry.split_at_mut(nb * hd);
-            carry.fill(0.0);
+            let w_hh = MatRef::new(&p[layer.w_hh.range()], 3 * hd, hd);
             for t in (0..steps).rev() {
-                for b in 0..nb {
-                    let row = b * steps + t;
-                    for j in 0..hd {
-                        let at = row * hd + j;
-                        let (r, z, n) = (lc.r[at], lc.z[at], lc.n[at]);
-                        let dh = d_h[at] + carry[b * hd + j];
-                        let da_n = dh * (1.0 - z) * (1.0 - n * n);
-                        let da_z = dh * (lc.h_prev[at] - n) * z * (1.0 - z);
-                        let da_r = da_n * lc.gh_n[at] * r * (1.0 - r);
-                        let base = row * 3 * hd;
-                        d_gi[base + j] = da_r;
-                        d_gi[base + hd + j] = da_z;
-                        d_gi[base + 2 * hd + j] = da_n;
-                        d_gh[base + j] = da_r;
-                        d_gh[base + hd + j] = da_z;
-                        d_gh[base + 2 * hd + j] = da_n * r;
-                        carry[b * hd + j] = dh * z;
-                    }
+                let (before, from_t) = d_h.split_at_mut(t * block);
+                let dh = &mut from_t[..block];
+                if t + 1 < steps {
+                    // The recurrent path: ∂/∂h_t += ∂/∂(gh_{t+1})·W_hh.
+                    let next = &d_gh[(t + 1) * gate_block..][..gate_block];
+                    matmul(dh, MatRef::new(next, nb, 3 * hd), w_hh, true);
                 }
-                // The recurrent path: ∂/∂h_{t−1} += ∂/∂(gh_t)·W_hh.
-                if t > 0 {
-                    let a = step_rows(d_gh, (nb, steps, t), 3 * hd);
-                    matmul(back, a, MatRef::new(w_hh, 3 * hd, hd), false);
-                    for (cv, &bv) in carry.iter_mut().zip(back.iter()) {
-                        *cv += bv;
-                    }
-                }
+                let (h_prev, dh_prev) = if t > 0 {
+                    (
+                        &lc.h[(t - 1) * block..][..block],
+                        &mut before[(t - 1) * block..],
+                    )
+                } else {
+                    // Nothing flows into the zero initial state; `d_in` is scratch here.
+                    d_in.resize(block, 0.0);
+                    (&zeros[..], &mut d_in[..block])
+                };
+                let at = t * block..(t + 1) * block;
+                gru_step_backward(
+                    &lc.r[at.clone()],
+                    &lc.z[at.clone()],
+                    &lc.n[at],
+                    &lc.gh[t * gate_block..][..gate_block],
+                    h_prev,
+                    dh,
+                    &mut d_gi[t * gate_block..][..gate_block],
+                    &mut d_gh[t * gate_block..][..gate_block],
+                    &mut dh_prev[..block],
+                    hd,
+                );
             }
-            let input = if k == 0 { x } else { &layers[k - 1].h[..] };
+            let (d_gi_all, d_gh_all) = (&d_gi[..rows * 3 * hd], &d_gh[..rows * 3 * hd]);
             let (dw, db) = split_weight_bias(g, layer.w_hh, Some(layer.b_hh));
-            affine_backward(w_hh, hd, 3 * hd, &lc.h_prev, d_gh, rows, dw, db, None);
+            if steps > 1 {
+                let late = MatRef::new(&d_gh_all[gate_block..], rows - nb, 3 * hd);
+                matmul(
+                    dw,
+                    late.t(),
+                    MatRef::new(&lc.h[..(rows - nb) * hd], rows - nb, hd),
+                    true,
+                );
+            }
+            if let Some(db) = db {
+                add_column_sums(db, d_gh_all);
+            }
+            let input = if k == 0 { &x[..] } else { &layers[k - 1].h[..] };
+            let input = MatRef::new(&input[..rows * layer.d_in], rows, layer.d_in);
             let (dw, db) = split_weight_bias(g, layer.w_ih, Some(layer.b_ih));
-            let w_ih = &p[layer.w_ih.range()];
+            let d_gi_mat = MatRef::new(d_gi_all, rows, 3 * hd);
+            matmul(dw, d_gi_mat.t(), input, true);
+            if let Some(db) = db {
+                add_column_sums(db, d_gi_all);
+            }
+            let w_ih = MatRef::new(&p[layer.w_ih.range()], 3 * hd, layer.d_in);
             if k > 0 {
                 d_in.resize(rows * hd, 0.0);
-                let dxk = Some((&mut d_in[..], false));
-                affine_backward(w_ih, layer.d_in, 3 * hd, input, d_gi, rows, dw, db, dxk);
+                matmul(d_in, d_gi_mat, w_ih, false);
                 std::mem::swap(d_h, d_in);
-            } else {
-                let dx0 = dx.take().map(|d| (d, false));
-                affine_backward(w_ih, layer.d_in, 3 * hd, input, d_gi, rows, dw, db, dx0);
+            } else if let Some(dx) = dx.take() {
+                d_in.resize(rows * layer.d_in, 0.0);
+                matmul(d_in, d_gi_mat, w_ih, false);
+                to_batch_first(d_in, (nb, steps), layer.d_in, dx);
             }
         }
     }
@@ -264,27 +302,24 @@ mod tests {
         let gru = Gru::new(&mut store, &mut rng, "gru.", (d_in, hidden, 2));
         let x = random_vec(&mut rng, nb * steps * d_in, 1.0);
         let c = random_vec(&mut rng, nb * steps * hidden, 1.0);
-        let loss = |p: &[f32], x: &[f32]| {
+        // Every output weighted (time major, as the cache gives them), then the last two steps'
+        // alone, as the GRU family uses the stack.
+        for from_step in [0, steps - 2] {
+            let c = &c[from_step * nb * hidden..];
+            let loss = |p: &[f32], x: &[f32]| {
+                let mut cache = GruCache::default();
+                gru.forward(p.into(), x, nb, steps, &mut cache);
+                weighted_sum(&cache.output()[from_step * nb * hidden..], c)
+            };
             let mut cache = GruCache::default();
-            gru.forward(p.into(), x, nb, steps, &mut cache);
-            weighted_sum(cache.output(), &c)
-        };
-        let mut cache = GruCache::default();
-        gru.forward(store.as_slice().into(), &x, nb, steps, &mut cache);
-        let mut g = vec![0.0; store.len()];
-        let mut dx = vec![0.0; x.len()];
-        gru.backward(
-            store.as_slice(),
-            &x,
-            nb,
-            steps,
-            &mut cache,
-            &c,
-            &mut g,
-            Some(&mut dx),
-        );
-        check_param_grad(&store, &g, |p| loss(p, &x), None);
-        check_input_grad(&x, &dx, |x| loss(store.as_slice(), x));
+            gru.forward(store.as_slice().into(), &x, nb, steps, &mut cache);
+            let mut g = vec![0.0; store.len()];
+            let mut dx = vec![0.0; x.len()];
+            let d_out = OutputGrad { from_step, d: c };
+            gru.backward(store.as_slice(), &mut cache, d_out, &mut g, Some(&mut dx));
+            check_param_grad(&store, &g, |p| loss(p, &x), None);
+            check_input_grad(&x, &dx, |x| loss(store.as_slice(), x));
+        }
         assert_eq!(store.specs()[4].name(), "gru.weight_ih_l1");
     }
 

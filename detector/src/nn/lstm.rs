@@ -3,16 +3,24 @@
 //!
 //! Per layer and step, with gates ordered (i, f, g, o) in the packed weights as PyTorch orders
 //! them: `a = W_ih x + b_ih + W_hh h + b_hh`; `i, f, o = σ(a_i, a_f, a_o)`, `g = tanh(a_g)`;
-//! `c' = f ⊙ c + i ⊙ g`; `h' = o ⊙ tanh(c')`. The input projections of all steps are one matrix
-//! product; only the recurrent one is per step.
+//! `c' = f ⊙ c + i ⊙ g`; `h' = o ⊙ tanh(c')`.
+//!
+//! The work is laid out time major ([`super::recurrent`]): the input projections of all steps
+//! (with both biases) are one matrix product into the gate blocks; each step adds its recurrent
+//! product `h_{t−1}·W_hhᵀ` into its own block and runs the fused gate kernel
+//! ([`super::cells`]) over it. Backward, each step's recurrent gradient `∂a_{t+1}·W_hh` is
+//! accumulated straight into the step's output gradient, and the weight gradients of all steps
+//! are one product each after the recursion.
 
 use rand_chacha::ChaCha8Rng;
 
+use super::cells::{lstm_step_backward, lstm_step_forward};
 use super::init::Init;
-use super::linear::{WeightRef, affine_backward, affine_forward, split_weight_bias};
+use super::kernels::{add_assign, add_column_sums, transpose};
+use super::linear::split_weight_bias;
 use super::matmul::{MatRef, matmul};
 use super::params::{ParamId, ParamStore, Weights};
-use super::recurrent::{sigmoid, step_affine, step_rows};
+use super::recurrent::{OutputGrad, to_batch_first, to_time_major};
 
 /// One LSTM layer's tensors: `weight_ih_l{k}` `[4H, in]`, `weight_hh_l{k}` `[4H, H]`, and the two
 /// biases `[4H]`.
@@ -25,35 +33,50 @@ struct LstmLayer {
     d_in: usize,
 }
 
-/// What one layer's backward pass needs, per token.
+/// What one layer's backward pass needs, per token, time major.
 #[derive(Clone, Debug, Default)]
 struct LstmLayerCache {
-    /// Input projections plus `b_ih`, then (in place) the gate activations i, f, g, o, `(N, 4H)`.
+    /// The gate activations i, f, g, o, `(N, 4H)`.
     gates: Vec<f32>,
-    /// Cell state after the step, `(N, H)`.
+    /// Cell state after the step and its tanh, `(N, H)`.
     c: Vec<f32>,
-    /// The previous cell and hidden states of each token (zeros at t = 0), `(N, H)`.
-    c_prev: Vec<f32>,
-    h_prev: Vec<f32>,
+    tc: Vec<f32>,
     /// The layer's output, `(N, H)`.
     h: Vec<f32>,
 }
 
-/// Activations of an [`Lstm`] forward pass, kept for the backward pass.
+/// Activations of an [`Lstm`] forward pass, kept for the backward pass, and the buffers of
+/// both passes (reused from call to call).
 #[derive(Clone, Debug, Default)]
 pub struct LstmCache {
     layers: Vec<LstmLayerCache>,
-    gh: Vec<f32>,
+    /// The input sequence, time major.
+    x: Vec<f32>,
+    nb: usize,
+    steps: usize,
+    /// Zeros, `(nb, H)`: the state before the first step.
+    zeros: Vec<f32>,
+    /// `W_hhᵀ` `(H, 4H)` of the layer being run; `b_ih + b_hh`.
+    w_hh_t: Vec<f32>,
+    bias: Vec<f32>,
     d_pre: Vec<f32>,
     d_h: Vec<f32>,
-    d_carry: Vec<f32>,
+    d_c: Vec<f32>,
     d_in: Vec<f32>,
+    d_bias: Vec<f32>,
 }
 
 impl LstmCache {
-    /// The last layer's outputs `(nb·steps) × hidden` of the last forward pass.
+    /// The last layer's outputs of the last forward pass, time major: `(steps·nb) × hidden`,
+    /// the output of sequence `b` at step `t` in row `t·nb + b`.
     pub fn output(&self) -> &[f32] {
         self.layers.last().map_or(&[], |c| &c.h[..])
+    }
+
+    /// The last layer's outputs at the last step, `nb × hidden`.
+    pub fn last_output(&self) -> &[f32] {
+        let out = self.output();
+        &out[out.len().saturating_sub(self.zeros.len())..]
     }
 }
 
@@ -99,149 +122,162 @@ impl Lstm {
         self.hidden
     }
 
-    /// Runs `nb` sequences of `steps` tokens (rows of `x`, `d_in` wide) through every layer; the
-    /// outputs are [`LstmCache::output`].
+    /// Runs `nb` sequences of `steps` tokens (rows of `x`, batch first, `d_in` wide) through
+    /// every layer; the outputs are [`LstmCache::output`].
     pub fn forward(&self, p: Weights<'_>, x: &[f32], nb: usize, steps: usize, c: &mut LstmCache) {
         let hd = self.hidden;
         let rows = nb * steps;
+        let (block, gate_block) = (nb * hd, nb * 4 * hd);
+        c.nb = nb;
+        c.steps = steps;
+        c.zeros.clear();
+        c.zeros.resize(block, 0.0);
         c.layers.resize_with(self.layers.len(), Default::default);
-        c.gh.resize(nb * 4 * hd, 0.0);
+        let d_x = self.layers.first().map_or(0, |l| l.d_in);
+        to_time_major(&x[..rows * d_x], (nb, steps), d_x, &mut c.x);
         for (k, layer) in self.layers.iter().enumerate() {
             let (done, rest) = c.layers.split_at_mut(k);
-            let input = done.last().map_or(x, |prev| &prev.h[..]);
+            let input = done.last().map_or(&c.x[..], |prev| &prev.h[..]);
             let lc = &mut rest[0];
-            for v in [&mut lc.c, &mut lc.c_prev, &mut lc.h_prev, &mut lc.h] {
+            for v in [&mut lc.c, &mut lc.tc, &mut lc.h] {
                 v.resize(rows * hd, 0.0);
             }
             lc.gates.resize(rows * 4 * hd, 0.0);
-            let w_ih = WeightRef {
-                w: &p[layer.w_ih.range()],
-                wt: None,
-            };
-            let b_ih = &p[layer.b_ih.range()];
-            affine_forward(
-                w_ih,
-                Some(b_ih),
-                layer.d_in,
-                4 * hd,
-                input,
-                rows,
+            // Both biases, then the input projections of every step: one product.
+            c.bias.clear();
+            c.bias.extend_from_slice(&p[layer.b_ih.range()]);
+            add_assign(&mut c.bias, &p[layer.b_hh.range()]);
+            for row in lc.gates.chunks_exact_mut(4 * hd) {
+                row.copy_from_slice(&c.bias);
+            }
+            let w_ih = MatRef::new(&p[layer.w_ih.range()], 4 * hd, layer.d_in);
+            matmul(
                 &mut lc.gates,
+                MatRef::new(&input[..rows * layer.d_in], rows, layer.d_in),
+                w_ih.t(),
+                true,
             );
-            let (w_hh, b_hh) = (&p[layer.w_hh.range()], &p[layer.b_hh.range()]);
+            // A contiguous W_hhᵀ: `gemm` runs the small per-step products faster on it than
+            // on the transposed view (measured 55 against 38 GFLOP/s at 32 rows).
+            c.w_hh_t.resize(hd * 4 * hd, 0.0);
+            transpose(&mut c.w_hh_t, &p[layer.w_hh.range()], hd, 4 * hd, hd);
+            let w_hh_t = MatRef::new(&c.w_hh_t, hd, 4 * hd);
             for t in 0..steps {
-                let prev = (t > 0).then(|| step_rows(&lc.h, (nb, steps, t - 1), hd));
-                step_affine(&mut c.gh, prev, w_hh, b_hh, nb, hd);
-                for b in 0..nb {
-                    let row = b * steps + t;
-                    let gh = &c.gh[b * 4 * hd..][..4 * hd];
-                    let gates = &mut lc.gates[row * 4 * hd..][..4 * hd];
-                    for j in 0..hd {
-                        let at = row * hd + j;
-                        let (c_prev, h_prev) = if t > 0 {
-                            (lc.c[at - hd], lc.h[at - hd])
-                        } else {
-                            (0.0, 0.0)
-                        };
-                        let i = sigmoid(gates[j] + gh[j]);
-                        let f = sigmoid(gates[hd + j] + gh[hd + j]);
-                        let g = (gates[2 * hd + j] + gh[2 * hd + j]).tanh();
-                        let o = sigmoid(gates[3 * hd + j] + gh[3 * hd + j]);
-                        let cell = f * c_prev + i * g;
-                        gates[j] = i;
-                        gates[hd + j] = f;
-                        gates[2 * hd + j] = g;
-                        gates[3 * hd + j] = o;
-                        lc.c_prev[at] = c_prev;
-                        lc.h_prev[at] = h_prev;
-                        lc.c[at] = cell;
-                        lc.h[at] = o * cell.tanh();
-                    }
-                }
+                let (past, now) = lc.h.split_at_mut(t * block);
+                let gates = &mut lc.gates[t * gate_block..][..gate_block];
+                let (c_past, c_now) = lc.c.split_at_mut(t * block);
+                let c_prev = if t > 0 {
+                    let h_prev = MatRef::new(&past[(t - 1) * block..], nb, hd);
+                    matmul(gates, h_prev, w_hh_t, true);
+                    &c_past[(t - 1) * block..]
+                } else {
+                    &c.zeros[..]
+                };
+                lstm_step_forward(
+                    gates,
+                    c_prev,
+                    &mut c_now[..block],
+                    &mut lc.tc[t * block..][..block],
+                    &mut now[..block],
+                    hd,
+                );
             }
         }
     }
 
-    /// Backward through time from `d_out` (gradient of every output, `(nb·steps) × hidden`):
-    /// accumulates parameter gradients into `g` and writes the input gradient into `dx` when
-    /// given.
-    #[allow(clippy::too_many_arguments)]
+    /// Backward through time from `d_out`, the gradient of the last layer's outputs, after
+    /// [`Self::forward`] on the same cache: accumulates parameter gradients into `g` and writes
+    /// the gradient of the input (batch first, as `x`) into `dx` when given.
     pub fn backward(
         &self,
         p: &[f32],
-        x: &[f32],
-        nb: usize,
-        steps: usize,
         c: &mut LstmCache,
-        d_out: &[f32],
+        d_out: OutputGrad<'_>,
         g: &mut [f32],
         dx: Option<&mut [f32]>,
     ) {
         let hd = self.hidden;
+        let (nb, steps) = (c.nb, c.steps);
         let rows = nb * steps;
+        let (block, gate_block) = (nb * hd, nb * 4 * hd);
         let LstmCache {
             layers,
+            x,
+            zeros,
             d_pre,
             d_h,
-            d_carry,
+            d_c,
             d_in,
+            d_bias,
             ..
         } = c;
         d_pre.resize(rows * 4 * hd, 0.0);
-        d_carry.resize(3 * nb * hd, 0.0);
-        d_h.clear();
-        d_h.extend_from_slice(&d_out[..rows * hd]);
+        d_out.expand((nb, steps), hd, d_h);
         let mut dx = dx;
         for (k, layer) in self.layers.iter().enumerate().rev() {
             let lc = &layers[k];
-            let w_hh = &p[layer.w_hh.range()];
-            let (dh_carry, rest) = d_carry.split_at_mut(nb * hd);
-            let (dc_carry, back) = rest.split_at_mut(nb * hd);
-            dh_carry.fill(0.0);
-            dc_carry.fill(0.0);
+            let w_hh = MatRef::new(&p[layer.w_hh.range()], 4 * hd, hd);
+            d_c.clear();
+            d_c.resize(block, 0.0);
             for t in (0..steps).rev() {
-                for b in 0..nb {
-                    let row = b * steps + t;
-                    let gates = &lc.gates[row * 4 * hd..][..4 * hd];
-                    let d = &mut d_pre[row * 4 * hd..][..4 * hd];
-                    for j in 0..hd {
-                        let at = row * hd + j;
-                        let (i, f, gg, o) = (
-                            gates[j],
-                            gates[hd + j],
-                            gates[2 * hd + j],
-                            gates[3 * hd + j],
-                        );
-                        let tc = lc.c[at].tanh();
-                        let dh = d_h[at] + dh_carry[b * hd + j];
-                        let dc = dc_carry[b * hd + j] + dh * o * (1.0 - tc * tc);
-                        d[j] = dc * gg * i * (1.0 - i);
-                        d[hd + j] = dc * lc.c_prev[at] * f * (1.0 - f);
-                        d[2 * hd + j] = dc * i * (1.0 - gg * gg);
-                        d[3 * hd + j] = dh * tc * o * (1.0 - o);
-                        dc_carry[b * hd + j] = dc * f;
-                    }
+                let dh = &mut d_h[t * block..][..block];
+                if t + 1 < steps {
+                    // The recurrent path: ∂/∂h_t += ∂/∂a_{t+1}·W_hh.
+                    let next =
+                        MatRef::new(&d_pre[(t + 1) * gate_block..][..gate_block], nb, 4 * hd);
+                    matmul(dh, next, w_hh, true);
                 }
-                // The recurrent path: ∂/∂h_{t−1} = ∂/∂a_t·W_hh.
-                if t > 0 {
-                    let a = step_rows(d_pre, (nb, steps, t), 4 * hd);
-                    matmul(back, a, MatRef::new(w_hh, 4 * hd, hd), false);
-                    dh_carry.copy_from_slice(back);
-                }
+                let c_prev = if t > 0 {
+                    &lc.c[(t - 1) * block..][..block]
+                } else {
+                    &zeros[..]
+                };
+                lstm_step_backward(
+                    &lc.gates[t * gate_block..][..gate_block],
+                    &lc.tc[t * block..][..block],
+                    c_prev,
+                    dh,
+                    d_c,
+                    &mut d_pre[t * gate_block..][..gate_block],
+                    hd,
+                );
             }
-            let input = if k == 0 { x } else { &layers[k - 1].h[..] };
+            let d_pre_all = MatRef::new(&d_pre[..rows * 4 * hd], rows, 4 * hd);
+            // Both biases get the column sums of the pre-activation gradients.
+            d_bias.clear();
+            d_bias.resize(4 * hd, 0.0);
+            add_column_sums(d_bias, &d_pre[..rows * 4 * hd]);
+            // dW_hh += Σ_t ∂a_tᵀ·h_{t−1}: steps 1.. against the outputs of steps ..steps − 1.
             let (dw, db) = split_weight_bias(g, layer.w_hh, Some(layer.b_hh));
-            affine_backward(w_hh, hd, 4 * hd, &lc.h_prev, d_pre, rows, dw, db, None);
+            if steps > 1 {
+                let late = MatRef::new(&d_pre[gate_block..rows * 4 * hd], rows - nb, 4 * hd);
+                matmul(
+                    dw,
+                    late.t(),
+                    MatRef::new(&lc.h[..(rows - nb) * hd], rows - nb, hd),
+                    true,
+                );
+            }
+            if let Some(db) = db {
+                add_assign(db, d_bias);
+            }
+            let input = if k == 0 { &x[..] } else { &layers[k - 1].h[..] };
             let (dw, db) = split_weight_bias(g, layer.w_ih, Some(layer.b_ih));
-            let w_ih = &p[layer.w_ih.range()];
+            let input = MatRef::new(&input[..rows * layer.d_in], rows, layer.d_in);
+            matmul(dw, d_pre_all.t(), input, true);
+            if let Some(db) = db {
+                add_assign(db, d_bias);
+            }
+            let w_ih = MatRef::new(&p[layer.w_ih.range()], 4 * hd, layer.d_in);
             if k > 0 {
+                // The gradient of the layer below's outputs.
                 d_in.resize(rows * hd, 0.0);
-                let dxk = Some((&mut d_in[..], false));
-                affine_backward(w_ih, layer.d_in, 4 * hd, input, d_pre, rows, dw, db, dxk);
+                matmul(d_in, d_pre_all, w_ih, false);
                 std::mem::swap(d_h, d_in);
-            } else {
-                let dx0 = dx.take().map(|d| (d, false));
-                affine_backward(w_ih, layer.d_in, 4 * hd, input, d_pre, rows, dw, db, dx0);
+            } else if let Some(dx) = dx.take() {
+                d_in.resize(rows * layer.d_in, 0.0);
+                matmul(d_in, d_pre_all, w_ih, false);
+                to_batch_first(d_in, (nb, steps), layer.d_in, dx);
             }
         }
     }
@@ -268,28 +304,55 @@ mod tests {
         let lstm = Lstm::new(&mut store, &mut rng, "lstm.", (d_in, hidden, 2));
         let x = random_vec(&mut rng, nb * steps * d_in, 1.0);
         let c = random_vec(&mut rng, nb * steps * hidden, 1.0);
-        let loss = |p: &[f32], x: &[f32]| {
+        // Every output weighted (time major, as the cache gives them), then the last step's
+        // alone, as NEXT uses the stack.
+        for from_step in [0, steps - 1] {
+            let c = &c[from_step * nb * hidden..];
+            let loss = |p: &[f32], x: &[f32]| {
+                let mut cache = LstmCache::default();
+                lstm.forward(p.into(), x, nb, steps, &mut cache);
+                weighted_sum(&cache.output()[from_step * nb * hidden..], c)
+            };
             let mut cache = LstmCache::default();
-            lstm.forward(p.into(), x, nb, steps, &mut cache);
-            weighted_sum(cache.output(), &c)
-        };
-        let mut cache = LstmCache::default();
-        lstm.forward(store.as_slice().into(), &x, nb, steps, &mut cache);
-        let mut g = vec![0.0; store.len()];
-        let mut dx = vec![0.0; x.len()];
-        lstm.backward(
-            store.as_slice(),
-            &x,
-            nb,
-            steps,
-            &mut cache,
-            &c,
-            &mut g,
-            Some(&mut dx),
-        );
-        check_param_grad(&store, &g, |p| loss(p, &x), None);
-        check_input_grad(&x, &dx, |x| loss(store.as_slice(), x));
+            lstm.forward(store.as_slice().into(), &x, nb, steps, &mut cache);
+            let mut g = vec![0.0; store.len()];
+            let mut dx = vec![0.0; x.len()];
+            let d_out = OutputGrad { from_step, d: c };
+            lstm.backward(store.as_slice(), &mut cache, d_out, &mut g, Some(&mut dx));
+            check_param_grad(&store, &g, |p| loss(p, &x), None);
+            check_input_grad(&x, &dx, |x| loss(store.as_slice(), x));
+        }
         assert_eq!(store.specs()[4].name(), "lstm.weight_ih_l1");
+    }
+
+    /// The time-major outputs are the batch-first sequences re-laid: each sequence run alone
+    /// gives its rows of the batch's output, and the last step's block is `last_output`.
+    #[test]
+    fn a_batch_is_its_sequences_run_alone() {
+        let mut rng = ChaCha8Rng::seed_from_u64(33);
+        let mut store = ParamStore::new();
+        let (d_in, hidden, nb, steps) = (3, 5, 3, 4);
+        let lstm = Lstm::new(&mut store, &mut rng, "", (d_in, hidden, 2));
+        let x = random_vec(&mut rng, nb * steps * d_in, 1.0);
+        let mut all = LstmCache::default();
+        lstm.forward(store.as_slice().into(), &x, nb, steps, &mut all);
+        for b in 0..nb {
+            let mut one = LstmCache::default();
+            let xb = &x[b * steps * d_in..(b + 1) * steps * d_in];
+            lstm.forward(store.as_slice().into(), xb, 1, steps, &mut one);
+            for t in 0..steps {
+                let got = &all.output()[(t * nb + b) * hidden..][..hidden];
+                let want = &one.output()[t * hidden..][..hidden];
+                for (a, w) in got.iter().zip(want) {
+                    assert!((a - w).abs() < 1e-6, "{b} {t}");
+                }
+            }
+            assert_eq!(
+                &all.last_output()[b * hidden..][..hidden],
+                &all.output()[((steps - 1) * nb + b) * hidden..][..hidden]
+            );
+        }
+        assert_eq!(all.last_output().len(), nb * hidden);
     }
 
     #[test]

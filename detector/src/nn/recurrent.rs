@@ -1,43 +1,62 @@
-//! What the recurrent layers ([`super::Gru`], [`super::Lstm`]) share: the sequence layout, gate
-//! nonlinearities, and the step-wise views of a batch of sequences.
+//! What the recurrent layers ([`super::Gru`], [`super::Lstm`]) share: the sequence layouts and
+//! the gradient of a layer stack's outputs.
 //!
-//! Sequences are batch first: `nb` sequences of `steps` tokens, token `(b, t)` in row
-//! `b·steps + t`. The rows of one time step are therefore `steps` rows apart, which the matrix
-//! products read through a row stride without copying.
+//! The layers take and give sequences batch first — `nb` sequences of `steps` tokens, token
+//! `(b, t)` in row `b·steps + t` — but work time major inside: token `(b, t)` in row `t·nb + b`,
+//! so that a time step's rows are one contiguous block. Each step's recurrent product then reads
+//! and accumulates into whole blocks, and the weight gradients of all steps are one matrix product
+//! each over the stacked blocks.
 
-use super::kernels::exp;
-use super::matmul::{MatRef, matmul};
-
-/// The logistic function 1 / (1 + e⁻ˣ).
-#[inline]
-pub(crate) fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + exp(-x))
-}
-
-/// The rows of time step `t` of a `(nb·steps) × width` matrix, as an `nb × width` view.
-pub(crate) fn step_rows(
-    data: &[f32],
-    (nb, steps, t): (usize, usize, usize),
+/// `out ← x` re-laid from batch first to time major (`nb·steps` rows of `width`).
+pub(crate) fn to_time_major(
+    x: &[f32],
+    (nb, steps): (usize, usize),
     width: usize,
-) -> MatRef<'_> {
-    MatRef::strided(&data[t * width..], nb, width, steps * width)
+    out: &mut Vec<f32>,
+) {
+    out.resize(nb * steps * width, 0.0);
+    for b in 0..nb {
+        for t in 0..steps {
+            out[(t * nb + b) * width..][..width]
+                .copy_from_slice(&x[(b * steps + t) * width..][..width]);
+        }
+    }
 }
 
-/// `out ← step_rows(src, t)·Wᵀ + b` into a contiguous `nb × n` buffer (`w` is `n × k`).
-pub(crate) fn step_affine(
+/// `out ← x` re-laid from time major to batch first (`nb·steps` rows of `width`).
+pub(crate) fn to_batch_first(
+    x: &[f32],
+    (nb, steps): (usize, usize),
+    width: usize,
     out: &mut [f32],
-    src: Option<MatRef<'_>>,
-    w: &[f32],
-    bias: &[f32],
-    nb: usize,
-    k: usize,
 ) {
-    let n = bias.len();
-    for row in out[..nb * n].chunks_exact_mut(n) {
-        row.copy_from_slice(bias);
+    for b in 0..nb {
+        for t in 0..steps {
+            out[(b * steps + t) * width..][..width]
+                .copy_from_slice(&x[(t * nb + b) * width..][..width]);
+        }
     }
-    if let Some(src) = src {
-        matmul(&mut out[..nb * n], src, MatRef::new(w, n, k).t(), true);
+}
+
+/// The gradient of a recurrent stack's outputs: those of steps `from_step..steps`, time major
+/// (`(steps − from_step)·nb` rows of `hidden`, the block of step `from_step` first); the outputs of
+/// earlier steps get none. `from_step = 0` is every output; `steps − 1` the last state only.
+#[derive(Clone, Copy, Debug)]
+pub struct OutputGrad<'a> {
+    /// The first step with a gradient.
+    pub from_step: usize,
+    /// The gradients, time major.
+    pub d: &'a [f32],
+}
+
+impl OutputGrad<'_> {
+    /// Writes the gradient of every output, time major, into `out` (`nb·steps` rows of `hd`).
+    pub(crate) fn expand(&self, (nb, steps): (usize, usize), hd: usize, out: &mut Vec<f32>) {
+        let from = self.from_step.min(steps);
+        out.clear();
+        out.resize(nb * steps * hd, 0.0);
+        let tail = &mut out[from * nb * hd..];
+        tail.copy_from_slice(&self.d[..tail.len()]);
     }
 }
 
@@ -46,23 +65,27 @@ mod tests {
     use super::*;
 
     #[test]
-    fn sigmoid_matches_its_definition() {
-        for x in [-20.0f32, -3.0, -0.5, 0.0, 0.25, 4.0, 30.0] {
-            let want = 1.0 / (1.0 + f64::from(-x).exp());
-            assert!((f64::from(sigmoid(x)) - want).abs() < 1e-7, "{x}");
+    fn layouts_round_trip_and_put_a_step_in_one_block() {
+        // nb = 2 sequences of 3 steps, width 2: batch-first rows (b, t) = [10b + t, −(10b + t)].
+        let x: Vec<f32> = (0..2)
+            .flat_map(|b| (0..3).flat_map(move |t| [(10 * b + t) as f32, -((10 * b + t) as f32)]))
+            .collect();
+        let mut tm = Vec::new();
+        to_time_major(&x, (2, 3), 2, &mut tm);
+        // Step 1 is rows 2 and 3: tokens (0, 1) and (1, 1).
+        assert_eq!(&tm[4..8], &[1.0, -1.0, 11.0, -11.0]);
+        let mut back = vec![0.0; x.len()];
+        to_batch_first(&tm, (2, 3), 2, &mut back);
+        assert_eq!(back, x);
+        let mut full = Vec::new();
+        OutputGrad {
+            from_step: 2,
+            d: &[1.0, 2.0, 3.0, 4.0],
         }
-    }
-
-    #[test]
-    fn step_products_read_only_their_rows() {
-        // nb = 2 sequences of 3 steps, k = 2 inputs, n = 1 output; W = [1, 10], b = 0.5.
-        let src: Vec<f32> = (0..12).map(|i| i as f32).collect();
-        let mut out = vec![-1.0; 2];
-        let rows = step_rows(&src, (2, 3, 1), 2);
-        step_affine(&mut out, Some(rows), &[1.0, 10.0], &[0.5], 2, 2);
-        // Step 1 rows are tokens (0, 1) and (1, 1): rows 1 and 4, [2, 3] and [8, 9].
-        assert_eq!(out, [32.5, 98.5]);
-        step_affine(&mut out, None, &[1.0, 10.0], &[0.5], 2, 2);
-        assert_eq!(out, [0.5, 0.5]);
+        .expand((2, 3), 2, &mut full);
+        assert_eq!(
+            full,
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 4.0]
+        );
     }
 }
