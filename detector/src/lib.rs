@@ -14,6 +14,7 @@ pub mod nn;
 
 pub mod artifact;
 pub mod baselines;
+pub mod bench;
 pub mod calibrate;
 pub mod data;
 pub mod dataset;

@@ -4,9 +4,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use clap::Subcommand;
+use clap::{Subcommand, ValueEnum};
+use copre_detector::bench::{BenchMethod, inference_bench, train_bench};
 use copre_detector::dataset::RunData;
-use copre_detector::nn::bench::{run_inference_bench, run_train_bench};
 use copre_detector::{ModelArtifact, StreamingDetector};
 
 use crate::usage;
@@ -14,13 +14,19 @@ use crate::usage;
 /// Subcommands of `copre bench`.
 #[derive(Debug, Subcommand)]
 pub enum BenchCommand {
-    /// The detector's speed: training windows/s at batch 256 (1 and 2 threads), single-window
-    /// prediction latency, and — given a calibrated model and a recording — the whole streaming
-    /// step (window assembly, prediction, residual, scoring, decision) per sample.
+    /// The detector's speed: a method's training windows/s at batch 256 (1 and 2 threads),
+    /// its single-window prediction latency, and — given a calibrated model and a recording —
+    /// the whole streaming step (window assembly, prediction, residual, scoring, decision) per
+    /// sample. The shapes are those of the PyTorch references in `shared/bench/`
+    /// (`torch_reference.py` for copre, `torch_next.py` for next).
     Detector {
         /// Joints of the synthetic training benchmark (6 = ARX, 7 = G1).
         #[arg(long, default_value_t = 6)]
         joints: usize,
+        /// The network to time: CoPRE's transformer, the NEXT baseline's LSTM (2×128, history
+        /// 50) or the GRU family's.
+        #[arg(long, value_enum, default_value_t = MethodArg::Copre)]
+        method: MethodArg,
         /// A calibrated model folder, to time the streaming detector.
         #[arg(long, requires = "recording")]
         model: Option<PathBuf>,
@@ -30,21 +36,45 @@ pub enum BenchCommand {
     },
 }
 
+/// The networks `copre bench detector` times.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// CoPRE's transformer.
+    Copre,
+    /// The NEXT baseline's LSTM.
+    Next,
+    /// The GRU family.
+    Gru,
+}
+
+impl From<MethodArg> for BenchMethod {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Copre => Self::Copre,
+            MethodArg::Next => Self::Next,
+            MethodArg::Gru => Self::Gru,
+        }
+    }
+}
+
 /// Runs a `copre bench` subcommand.
 pub fn run(cmd: BenchCommand) -> anyhow::Result<ExitCode> {
     match cmd {
         BenchCommand::Detector {
             joints,
+            method,
             model,
             recording,
         } => {
             if joints == 0 {
                 return Err(usage(anyhow::anyhow!("--joints must be at least 1")));
             }
+            let method = BenchMethod::from(method);
+            println!("{}", method.describe(joints));
             for threads in [1, 2] {
-                println!("{}", run_train_bench(threads, joints)?);
+                println!("{}", train_bench(method, threads, joints)?);
             }
-            println!("{}", run_inference_bench(joints)?);
+            println!("{}", inference_bench(method, joints)?);
             if let (Some(model), Some(recording)) = (model, recording) {
                 stream_bench(&model, &recording)?;
             }

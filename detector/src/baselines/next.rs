@@ -300,6 +300,20 @@ impl NextPredictor {
             .collect()
     }
 
+    /// The z-scored prediction of one window of z-scored inputs `x` (`history × 3d`), the
+    /// network alone (the speed bench's one-window latency).
+    pub(crate) fn forward_one<'w>(&self, x: &[f32], w: &'w mut NextWork) -> &'w [f32] {
+        self.forward_batch(x, 1, w)
+    }
+
+    /// [`Self::forward_one`] of `nb` consecutive windows in `x`.
+    pub(crate) fn forward_batch<'w>(&self, x: &[f32], nb: usize, w: &'w mut NextWork) -> &'w [f32] {
+        w.x.clear();
+        w.x.extend_from_slice(x);
+        self.forward(self.params.as_slice(), nb, w);
+        &w.out
+    }
+
     fn predict_one_window(&self, run: &[Sample], t: usize, w: &mut NextWork) -> Result<Vec<f64>> {
         w.x.clear();
         self.push_inputs(run, t, &mut w.x)?;

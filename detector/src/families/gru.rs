@@ -261,6 +261,18 @@ impl GruPredictor {
         self.gru.backward(p, &mut w.cache, d_out, g, None);
     }
 
+    /// The prediction `(H, SX)` of window `b` of `batch`, the network alone (the speed bench's
+    /// one-window latency).
+    pub(crate) fn forward_one<'w>(
+        &self,
+        batch: &WindowBatch,
+        b: usize,
+        w: &'w mut GruWork,
+    ) -> &'w [f32] {
+        self.forward(self.params.as_slice(), batch, b..b + 1, w);
+        &w.pred
+    }
+
     /// One window's final-step torque.
     fn predict(&self, batch: &WindowBatch, b: usize, w: &mut GruWork) -> Vec<f64> {
         self.forward(self.params.as_slice(), batch, b..b + 1, w);

@@ -52,6 +52,7 @@ pub use self::encoder_layer::{EncoderLayer, EncoderLayerCache, LayerScratch};
 pub use self::feed_forward::FeedForward;
 pub use self::gru::{Gru, GruCache};
 pub use self::init::Init;
+pub(crate) use self::init::unit_uniform;
 pub use self::layer_norm::{LayerNorm, LayerNormCache};
 pub use self::linear::Linear;
 pub use self::loss::group_mean_weights;
