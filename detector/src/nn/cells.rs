@@ -403,6 +403,41 @@ multiversion! {
     }
 }
 
+/// Columns of one block of [`row_times_matrix`]: 8 AVX-512 registers of accumulators.
+const GEMV_COLUMNS: usize = 128;
+
+/// `acc[j] += a_p·b[p][c0 + j]` over `p` for one block of `N` columns (plain multiply and add,
+/// `p` ascending).
+#[inline(always)]
+fn gemv_block<const N: usize>(a: &[f32], b: &[f32], n: usize, c0: usize, out: &mut [f32]) {
+    let mut acc = [0.0f32; N];
+    acc.copy_from_slice(&out[c0..c0 + N]);
+    for (p, &av) in a.iter().enumerate() {
+        let row = &b[p * n + c0..p * n + c0 + N];
+        for j in 0..N {
+            acc[j] += av * row[j];
+        }
+    }
+    out[c0..c0 + N].copy_from_slice(&acc);
+}
+
+multiversion! {
+    /// `out += a·b` for one row `a` (`k` values) and a row-major `k × n` matrix `b`: the
+    /// recurrent product of a one-window step, where `gemm`'s packing of `b` at every call
+    /// dominated. Columns go in blocks of 128 held in registers, the rest one by one.
+    fn row_times_matrix / row_times_matrix_portable(out: &mut [f32], a: &[f32], b: &[f32], n: usize) {
+        let k = a.len();
+        let b = &b[..k * n];
+        let blocks = n / GEMV_COLUMNS;
+        for blk in 0..blocks {
+            gemv_block::<GEMV_COLUMNS>(a, b, n, blk * GEMV_COLUMNS, out);
+        }
+        for c0 in blocks * GEMV_COLUMNS..n {
+            gemv_block::<1>(a, b, n, c0, out);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -487,6 +522,25 @@ mod tests {
         let (x, y) = (back(lstm_step_backward), back(lstm_step_backward_portable));
         assert_eq!(bits(&x.0), bits(&y.0));
         assert_eq!(bits(&x.1), bits(&y.1));
+    }
+
+    #[test]
+    fn row_times_matrix_adds_the_product_in_every_build() {
+        let (k, n) = (7, 2 * GEMV_COLUMNS + 5);
+        let (a, b) = (values(k, 0.3), values(k * n, 0.7));
+        let mut fast = values(n, 0.1);
+        let mut plain = fast.clone();
+        let start = fast.clone();
+        row_times_matrix(&mut fast, &a, &b, n);
+        row_times_matrix_portable(&mut plain, &a, &b, n);
+        assert_eq!(bits(&fast), bits(&plain));
+        for j in 0..n {
+            let want: f64 = f64::from(start[j])
+                + (0..k)
+                    .map(|p| f64::from(a[p]) * f64::from(b[p * n + j]))
+                    .sum::<f64>();
+            assert!((f64::from(fast[j]) - want).abs() < 1e-4, "{j}");
+        }
     }
 
     #[test]

@@ -18,7 +18,7 @@ use super::kernels::{add_column_sums, transpose};
 use super::linear::split_weight_bias;
 use super::matmul::{MatRef, matmul};
 use super::params::{ParamId, ParamStore, Weights};
-use super::recurrent::{OutputGrad, to_batch_first, to_time_major};
+use super::recurrent::{OutputGrad, step_product, to_batch_first, to_time_major};
 
 /// One GRU layer's tensors: `weight_ih_l{k}` `[3H, in]`, `weight_hh_l{k}` `[3H, H]`, and the two
 /// biases `[3H]`.
@@ -155,13 +155,12 @@ impl Gru {
             );
             c.w_hh_t.resize(hd * 3 * hd, 0.0);
             transpose(&mut c.w_hh_t, &p[layer.w_hh.range()], hd, 3 * hd, hd);
-            let w_hh_t = MatRef::new(&c.w_hh_t, hd, 3 * hd);
             for t in 0..steps {
                 let (past, now) = lc.h.split_at_mut(t * block);
                 let gh = &mut lc.gh[t * gate_block..][..gate_block];
                 let h_prev = if t > 0 {
                     let h_prev = &past[(t - 1) * block..];
-                    matmul(gh, MatRef::new(h_prev, nb, hd), w_hh_t, true);
+                    step_product(gh, h_prev, &c.w_hh_t, (nb, hd, 3 * hd));
                     h_prev
                 } else {
                     &c.zeros[..]

@@ -20,7 +20,7 @@ use super::kernels::{add_assign, add_column_sums, transpose};
 use super::linear::split_weight_bias;
 use super::matmul::{MatRef, matmul};
 use super::params::{ParamId, ParamStore, Weights};
-use super::recurrent::{OutputGrad, to_batch_first, to_time_major};
+use super::recurrent::{OutputGrad, step_product, to_batch_first, to_time_major};
 
 /// One LSTM layer's tensors: `weight_ih_l{k}` `[4H, in]`, `weight_hh_l{k}` `[4H, H]`, and the two
 /// biases `[4H]`.
@@ -161,14 +161,13 @@ impl Lstm {
             // on the transposed view (measured 55 against 38 GFLOP/s at 32 rows).
             c.w_hh_t.resize(hd * 4 * hd, 0.0);
             transpose(&mut c.w_hh_t, &p[layer.w_hh.range()], hd, 4 * hd, hd);
-            let w_hh_t = MatRef::new(&c.w_hh_t, hd, 4 * hd);
             for t in 0..steps {
                 let (past, now) = lc.h.split_at_mut(t * block);
                 let gates = &mut lc.gates[t * gate_block..][..gate_block];
                 let (c_past, c_now) = lc.c.split_at_mut(t * block);
                 let c_prev = if t > 0 {
-                    let h_prev = MatRef::new(&past[(t - 1) * block..], nb, hd);
-                    matmul(gates, h_prev, w_hh_t, true);
+                    let h_prev = &past[(t - 1) * block..];
+                    step_product(gates, h_prev, &c.w_hh_t, (nb, hd, 4 * hd));
                     &c_past[(t - 1) * block..]
                 } else {
                     &c.zeros[..]

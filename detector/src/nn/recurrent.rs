@@ -7,6 +7,37 @@
 //! and accumulates into whole blocks, and the weight gradients of all steps are one matrix product
 //! each over the stacked blocks.
 
+use super::cells::row_times_matrix;
+use super::matmul::{MatRef, matmul};
+
+/// Windows up to which a step's recurrent product goes row by row through
+/// [`row_times_matrix`] rather than `gemm`, whose packing of the weights at every call dominated
+/// there: NEXT's one-window forward took 1.1 ms through `gemm` (`copre bench detector --method
+/// next`).
+const ROW_BY_ROW: usize = 4;
+
+/// `out += a·b` for a step's recurrent product: `a` is `m × k`, `b` is `k × n` (both
+/// contiguous, row major), `out` is `m × n`.
+pub(crate) fn step_product(
+    out: &mut [f32],
+    a: &[f32],
+    b: &[f32],
+    (m, k, n): (usize, usize, usize),
+) {
+    if m <= ROW_BY_ROW {
+        for (o, a) in out[..m * n].chunks_exact_mut(n).zip(a.chunks_exact(k)) {
+            row_times_matrix(o, a, b, n);
+        }
+    } else {
+        matmul(
+            &mut out[..m * n],
+            MatRef::new(&a[..m * k], m, k),
+            MatRef::new(&b[..k * n], k, n),
+            true,
+        );
+    }
+}
+
 /// `out ← x` re-laid from batch first to time major (`nb·steps` rows of `width`).
 pub(crate) fn to_time_major(
     x: &[f32],
@@ -63,6 +94,25 @@ impl OutputGrad<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Both paths of the step product (row by row up to ROW_BY_ROW rows, gemm beyond) add the
+    /// product to what `out` holds.
+    #[test]
+    fn step_products_accumulate_on_both_paths() {
+        let (k, n) = (5, 19);
+        for m in [1, ROW_BY_ROW + 1] {
+            let a: Vec<f32> = (0..m * k).map(|i| (0.3 * i as f32).sin()).collect();
+            let b: Vec<f32> = (0..k * n).map(|i| (0.7 * i as f32).cos()).collect();
+            let mut out = vec![1.0; m * n];
+            step_product(&mut out, &a, &b, (m, k, n));
+            for i in 0..m {
+                for j in 0..n {
+                    let want: f32 = 1.0 + (0..k).map(|p| a[i * k + p] * b[p * n + j]).sum::<f32>();
+                    assert!((out[i * n + j] - want).abs() < 1e-5, "{m} {i} {j}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn layouts_round_trip_and_put_a_step_in_one_block() {
