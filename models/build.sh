@@ -51,9 +51,11 @@ for s in $(seq 1 160); do
 done
 $copre train --data "$arx/protocol" "$arx/free-train" --out "$arx/model" --seed 7
 $copre calibrate --model "$arx/model" --data "$arx"/protocol/calibration_task_*.mcap "$arx/free-cal"
-# The baselines, calibrated on the same runs. The dynamics baseline fits on the same data; NEXT's
-# LSTM trains at about 150 windows/s on two cores, so it sees the protocol only (11 446 windows)
-# for 5 epochs instead of the 124 000 windows of the demos' data.
+# The baselines, calibrated on the same runs. The dynamics baseline fits on the same data; NEXT
+# sees the protocol only (11 446 windows) for 5 epochs instead of the 124 000 windows of the
+# demos' data: its LSTM trained at about 150 windows/s on two cores when these models were built.
+# The engine now trains about 730 windows/s there (`copre bench detector --method next`), so the
+# equal training issue 17 asks for is within reach; the shipped models are not rebuilt yet.
 $copre train --method dynamics --data "$arx/protocol" "$arx/free-train" --out "$arx/dynamics"
 $copre calibrate --model "$arx/dynamics" --data "$arx"/protocol/calibration_task_*.mcap "$arx/free-cal"
 $copre train --method next --data "$arx/protocol" --out "$arx/next" --seed 7 --epochs 5

@@ -113,9 +113,9 @@ impl<'a, A: Arm + ?Sized, O: Observer<A> + ?Sized> Episode<'a, A, O> {
             return Err(Error::InvalidTask {
                 field: "arm",
                 problem: format!(
-                    "has joints {:?}; the nominal model's are {:?}",
-                    arm.joint_names(),
-                    setup.chain.joint_names()
+                    "has joints {}; the nominal model's are {}",
+                    arm.joint_names().join(", "),
+                    setup.chain.joint_names().join(", ")
                 ),
             });
         }

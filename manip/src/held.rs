@@ -39,8 +39,8 @@ impl HeldObject {
             return Err(Error::InvalidTask {
                 field: "held.half_extents_m",
                 problem: format!(
-                    "is {:?}, expected three finite half extents > 0 m",
-                    self.half_extents_m
+                    "is ({}) m, expected three finite half extents > 0 m",
+                    self.half_extents_m.map(|h| h.to_string()).join(", ")
                 ),
             });
         }

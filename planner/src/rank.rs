@@ -277,16 +277,22 @@ mod tests {
         }
     }
 
-    #[test]
-    fn contact_evidence_at_the_goal_moves_the_choice_away() {
+    /// The spots around a goal at (0.3, 0, 0.05) and a belief that took one contact while
+    /// descending onto the goal, 2 cm to its +x side.
+    fn contact_beside_goal() -> (Isometry3, Vec<Candidate>, BeliefGrid) {
         let goal = Isometry3::translation(0.3, 0.0, 0.05);
         let cands = placement_spots(&goal, &PlacementConfig::default()).unwrap();
         let mut b = belief();
         let ball = RigidGeometry::ball(0.01).unwrap();
-        // Something was hit while descending onto the goal from +x side of it.
         let obs =
             ContactObservation::new(&ball, Isometry3::translation(0.32, 0.0, 0.1), -Vector3::z());
         b.observe_contact(&obs).unwrap();
+        (goal, cands, b)
+    }
+
+    #[test]
+    fn contact_evidence_at_the_goal_moves_the_choice_away() {
+        let (goal, cands, b) = contact_beside_goal();
         let failures = [FailedAttempt {
             world_from_target: goal,
         }];
@@ -313,13 +319,7 @@ mod tests {
 
     #[test]
     fn peak_evidence_charges_a_spot_beside_a_contact_less_than_the_sum_does() {
-        let goal = Isometry3::translation(0.3, 0.0, 0.05);
-        let cands = placement_spots(&goal, &PlacementConfig::default()).unwrap();
-        let mut b = belief();
-        let ball = RigidGeometry::ball(0.01).unwrap();
-        let obs =
-            ContactObservation::new(&ball, Isometry3::translation(0.32, 0.0, 0.1), -Vector3::z());
-        b.observe_contact(&obs).unwrap();
+        let (_, cands, b) = contact_beside_goal();
         let ranked = |evidence| {
             let config = RankConfig {
                 evidence,

@@ -266,7 +266,7 @@ fn connect_names_silent_motors_and_missing_interfaces() {
     .unwrap_err()
     .to_string();
     assert!(
-        e.contains("motor(s) 5 (DmJ4310)") && e.contains("did not answer"),
+        e.contains("motor(s) 5 (Damiao DM-J4310)") && e.contains("did not answer"),
         "{e}"
     );
     let e = open_socketcan("copre_nocan0").err().unwrap().to_string();
