@@ -481,7 +481,7 @@ fn feel_through<A: Arm + ?Sized, O: Observer<A> + ?Sized>(
                 traversed.push(to);
                 here = to;
             }
-            Probe::Blocked if !side_searched => {
+            Probe::Blocked if !side_searched && !entry.side_steps_m.is_empty() => {
                 side_searched = true;
                 if let Some(shift) = side_search(ep, task, entry, &here, &to)? {
                     let moved = |p: &Isometry3| {
