@@ -18,7 +18,9 @@ use super::kernels::{add_column_sums, transpose};
 use super::linear::split_weight_bias;
 use super::matmul::{MatRef, matmul};
 use super::params::{ParamId, ParamStore, Weights};
-use super::recurrent::{OutputGrad, step_product, to_batch_first, to_time_major};
+use super::recurrent::{
+    OutputGrad, add_recurrent_weight_grad, step_product, to_batch_first, to_time_major,
+};
 
 /// One GRU layer's tensors: `weight_ih_l{k}` `[3H, in]`, `weight_hh_l{k}` `[3H, H]`, and the two
 /// biases `[3H]`.
@@ -246,15 +248,7 @@ impl Gru {
             }
             let (d_gi_all, d_gh_all) = (&d_gi[..rows * 3 * hd], &d_gh[..rows * 3 * hd]);
             let (dw, db) = split_weight_bias(g, layer.w_hh, Some(layer.b_hh));
-            if steps > 1 {
-                let late = MatRef::new(&d_gh_all[gate_block..], rows - nb, 3 * hd);
-                matmul(
-                    dw,
-                    late.t(),
-                    MatRef::new(&lc.h[..(rows - nb) * hd], rows - nb, hd),
-                    true,
-                );
-            }
+            add_recurrent_weight_grad(dw, d_gh_all, &lc.h, (rows, nb, 3 * hd, hd));
             if let Some(db) = db {
                 add_column_sums(db, d_gh_all);
             }

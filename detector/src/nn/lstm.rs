@@ -20,7 +20,9 @@ use super::kernels::{add_assign, add_column_sums, transpose};
 use super::linear::split_weight_bias;
 use super::matmul::{MatRef, matmul};
 use super::params::{ParamId, ParamStore, Weights};
-use super::recurrent::{OutputGrad, step_product, to_batch_first, to_time_major};
+use super::recurrent::{
+    OutputGrad, add_recurrent_weight_grad, step_product, to_batch_first, to_time_major,
+};
 
 /// One LSTM layer's tensors: `weight_ih_l{k}` `[4H, in]`, `weight_hh_l{k}` `[4H, H]`, and the two
 /// biases `[4H]`.
@@ -248,15 +250,7 @@ impl Lstm {
             add_column_sums(d_bias, &d_pre[..rows * 4 * hd]);
             // dW_hh += Σ_t ∂a_tᵀ·h_{t−1}: steps 1.. against the outputs of steps ..steps − 1.
             let (dw, db) = split_weight_bias(g, layer.w_hh, Some(layer.b_hh));
-            if steps > 1 {
-                let late = MatRef::new(&d_pre[gate_block..rows * 4 * hd], rows - nb, 4 * hd);
-                matmul(
-                    dw,
-                    late.t(),
-                    MatRef::new(&lc.h[..(rows - nb) * hd], rows - nb, hd),
-                    true,
-                );
-            }
+            add_recurrent_weight_grad(dw, d_pre, &lc.h, (rows, nb, 4 * hd, hd));
             if let Some(db) = db {
                 add_assign(db, d_bias);
             }

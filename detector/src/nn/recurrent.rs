@@ -91,6 +91,26 @@ impl OutputGrad<'_> {
     }
 }
 
+/// `dW_hh += Σ_t ∂a_tᵀ·h_{t−1}`: the gate gradients of steps 1.. (`d_gates`, time major, `nb`
+/// rows a step, `width` gates a row) against the layer's outputs of steps ..steps − 1 (`h`,
+/// `hd` wide), for `rows = nb·steps` rows. Nothing when there is one step.
+pub(crate) fn add_recurrent_weight_grad(
+    dw: &mut [f32],
+    d_gates: &[f32],
+    h: &[f32],
+    (rows, nb, width, hd): (usize, usize, usize, usize),
+) {
+    if rows > nb {
+        let late = MatRef::new(&d_gates[nb * width..rows * width], rows - nb, width);
+        matmul(
+            dw,
+            late.t(),
+            MatRef::new(&h[..(rows - nb) * hd], rows - nb, hd),
+            true,
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
