@@ -117,6 +117,10 @@ pub struct ArtifactConfig {
     pub tip_link: String,
     /// The recordings' sample period, s.
     pub sample_period_secs: f64,
+    /// Where L, H and K came from, in words (`copre train`'s windows in seconds); absent in
+    /// models written before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub windows_source: Option<String>,
     /// The training data and result.
     pub training: TrainingSummary,
     /// The training seed.
@@ -173,6 +177,9 @@ struct RawConfig {
     tip_link: String,
     /// The recordings' sample period, s.
     sample_period_secs: f64,
+    /// Where L, H and K came from; absent in older models.
+    #[serde(default)]
+    windows_source: Option<String>,
     /// The training data and result.
     training: TrainingSummary,
     /// The training seed.
@@ -207,6 +214,7 @@ impl TryFrom<RawConfig> for ArtifactConfig {
             base_link: r.base_link,
             tip_link: r.tip_link,
             sample_period_secs: r.sample_period_secs,
+            windows_source: r.windows_source,
             training: r.training,
             seed: r.seed,
         })
@@ -311,6 +319,7 @@ impl ModelArtifact {
             base_link: chain.base_link().to_owned(),
             tip_link: chain.tip_link().to_owned(),
             sample_period_secs,
+            windows_source: None,
             seed: summary.seed,
             training: summary,
         };
@@ -438,6 +447,15 @@ impl ModelArtifact {
     /// recording can only ever give "no contact", whatever it holds.
     pub fn min_samples_to_confirm(&self) -> usize {
         self.config.window.span() + self.config.confirm.k.max(1) - 1
+    }
+
+    /// Refuses data at `what` sampled every `period_secs` when the model was trained at
+    /// another rate ([`crate::rate::check_rate`]).
+    ///
+    /// # Errors
+    /// [`Error::Data`] naming the file and both rates.
+    pub fn check_rate(&self, what: &Path, period_secs: f64) -> Result<()> {
+        crate::rate::check_rate(what, period_secs, self.config.sample_period_secs)
     }
 
     /// Checks that a recording (its joint names) fits the model.

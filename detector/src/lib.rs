@@ -25,6 +25,7 @@ pub mod method;
 pub mod method_predictor;
 pub mod metrics;
 pub mod predictor;
+pub mod rate;
 pub mod score;
 pub mod stream;
 pub mod temporal;
@@ -32,7 +33,7 @@ pub mod train;
 
 pub use self::artifact::{ArtifactConfig, CalibrationRecord, ModelArtifact};
 pub use self::error::{Error, Result};
-pub use self::method::{Method, MethodConfig, RobotKind, train_method};
+pub use self::method::{Method, MethodConfig, RobotKind, train_method, windows_for};
 pub use self::method_predictor::{Architecture, MethodPredictor};
 pub use self::predictor::{TorquePredictor, TransformerPredictor};
 pub use self::stream::{

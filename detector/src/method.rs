@@ -31,12 +31,14 @@ use crate::artifact::ModelArtifact;
 use crate::baselines::dynamics::{NominalSettings, train_dynamics};
 use crate::baselines::momentum::{ObserverSettings, train_momentum};
 use crate::baselines::next::{NextSettings, train_next};
+use crate::calibrate::ConfirmRule;
 use crate::dataset::RunData;
 use crate::families::gru::{GruSettings, train_gru};
 use crate::families::mlp::train_mlp;
 use crate::families::persistence::train_persistence;
 use crate::families::ridge::train_ridge;
 use crate::method_predictor::MethodPredictor;
+use crate::rate::{WindowSamples, WindowTimes, check_rate};
 use crate::score::Aggregation;
 use crate::train::{EpochReport, TrainConfig, train};
 use crate::{Error, Result};
@@ -152,20 +154,18 @@ pub enum RobotKind {
     Arx,
     /// The Unitree G1 right arm: 7 joints.
     G1,
-    /// Anything else: the ARX defaults.
+    /// An arm the paper does not know: windows derived from its rate
+    /// ([`crate::rate::WindowTimes::of`]), no nominal friction, NEXT's MSE loss.
     Other,
 }
 
 impl RobotKind {
-    /// From the recordings' robot name (`arx_l5`, `g1_right_arm`), else from the joint count.
-    pub fn of(robot: &str, joints: usize) -> Self {
+    /// From the recordings' robot name (`arx_l5`, `g1_right_arm`). An arm of another name is
+    /// [`RobotKind::Other`] whatever its joint count: a 6-joint arm is not an ARX.
+    pub fn of(robot: &str) -> Self {
         if robot.starts_with("g1") {
             RobotKind::G1
         } else if robot.starts_with("arx") {
-            RobotKind::Arx
-        } else if joints == 7 {
-            RobotKind::G1
-        } else if joints == 6 {
             RobotKind::Arx
         } else {
             RobotKind::Other
@@ -191,6 +191,11 @@ pub struct MethodConfig {
     pub gru: GruSettings,
     /// The ridge family's λ grid, relative to the mean diagonal of the Gram matrix.
     pub ridge_lambdas: Vec<f64>,
+    /// K and the unmonitored start, written into the model.
+    pub confirm: ConfirmRule,
+    /// Where L, H and K came from, in words, written into the model (`None`: the paper's
+    /// sample counts as given).
+    pub windows_source: Option<String>,
 }
 
 impl Default for MethodConfig {
@@ -203,6 +208,8 @@ impl Default for MethodConfig {
             mlp_hidden: 256,
             gru: GruSettings::default(),
             ridge_lambdas: vec![1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0],
+            confirm: ConfirmRule::default(),
+            windows_source: None,
         }
     }
 }
@@ -216,6 +223,29 @@ impl MethodConfig {
             ..d
         }
     }
+}
+
+impl MethodConfig {
+    /// These settings with L, H, K and NEXT's history of `w`; `horizon` overrides H.
+    pub fn with_windows(mut self, w: &WindowSamples, horizon: Option<usize>) -> Self {
+        self.train.history = w.history;
+        self.train.horizon = horizon.unwrap_or(w.horizon);
+        self.next.history = Some(w.next_history);
+        self.confirm.k = w.confirm;
+        self.windows_source = Some(format!("{}: {}", w.source, w.describe()));
+        self
+    }
+}
+
+/// The windows of the arm and rate of `train_runs`: its windows in seconds
+/// ([`WindowTimes::of`]) in samples at the first run's period.
+///
+/// # Errors
+/// [`Error::Data`] for no runs.
+pub fn windows_for(train_runs: &[RunData]) -> Result<WindowSamples> {
+    let (robot, period, _) = run_facts(train_runs)?;
+    let kind = RobotKind::of(&robot);
+    Ok(WindowTimes::of(kind).at(kind, period))
 }
 
 /// The robot name and sample period of the training runs.
@@ -246,8 +276,9 @@ pub fn train_method(
     chain: &Chain,
     progress: &mut dyn FnMut(&EpochReport),
 ) -> Result<ModelArtifact> {
-    let (robot, period, joints) = run_facts(train_runs)?;
+    let (robot, period, _) = run_facts(train_runs)?;
     for r in train_runs.iter().chain(validation_runs) {
+        check_rate(&r.path, r.meta.sample_period_secs, period)?;
         if r.meta.joint_names != chain.joint_names() {
             return Err(Error::Data {
                 path: r.path.clone(),
@@ -259,12 +290,14 @@ pub fn train_method(
             });
         }
     }
-    let kind = RobotKind::of(&robot, joints);
+    let kind = RobotKind::of(&robot);
     let fitted = match method {
         Method::Copre | Method::Transformer => {
             let outcome = train(train_runs, validation_runs, &cfg.train, progress)?;
             let mut a = ModelArtifact::from_training(outcome, chain, &robot, period);
             a.config.method = method;
+            a.config.confirm = cfg.confirm;
+            a.config.windows_source.clone_from(&cfg.windows_source);
             return Ok(a);
         }
         Method::Next => train_next(train_runs, validation_runs, cfg, kind, progress)?,
@@ -275,9 +308,10 @@ pub fn train_method(
         Method::Mlp => train_mlp(train_runs, validation_runs, cfg, progress)?,
         Method::Gru => train_gru(train_runs, validation_runs, cfg, progress)?,
     };
-    Ok(ModelArtifact::from_fitted(
-        method, fitted, chain, &robot, period,
-    ))
+    let mut a = ModelArtifact::from_fitted(method, fitted, chain, &robot, period);
+    a.config.confirm = cfg.confirm;
+    a.config.windows_source.clone_from(&cfg.windows_source);
+    Ok(a)
 }
 
 /// What a method's training hands to the artefact: the predictor, b and σ, and the summary.
@@ -306,8 +340,8 @@ mod tests {
         }
         let e = "lstm".parse::<Method>().unwrap_err().to_string();
         assert!(e.contains("`lstm`") && e.contains("momentum"), "{e}");
-        assert_eq!(RobotKind::of("g1_right_arm", 7), RobotKind::G1);
-        assert_eq!(RobotKind::of("arx_l5", 6), RobotKind::Arx);
-        assert_eq!(RobotKind::of("x", 7), RobotKind::G1);
+        assert_eq!(RobotKind::of("g1_right_arm"), RobotKind::G1);
+        assert_eq!(RobotKind::of("arx_l5"), RobotKind::Arx);
+        assert_eq!(RobotKind::of("ur5e"), RobotKind::Other);
     }
 }

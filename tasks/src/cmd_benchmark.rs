@@ -3,7 +3,7 @@
 //!
 //! Profiles:
 //! - `paper`: the paper's protocol (`copre sim record --profile paper`: 45 contact trials),
-//!   seeds 7, 17, 27, at most 60 epochs with patience 10 (8 for the recurrent NEXT and GRU),
+//!   seeds 7, 17, 27, every method at most 60 epochs with patience 10 (the paper's rule),
 //!   plus ten contact trials (each stack
 //!   twice) at 0.05 m/s, a speed not in the training data;
 //! - `quick`: the simulator's quick protocol (five contact trials, one per stack, at 0.04 m/s),
@@ -91,19 +91,16 @@ impl BenchProfile {
             Self::Tiny => TrainBudget {
                 max_epochs: 1,
                 patience: 1,
-                recurrent_max_epochs: None,
             },
             Self::Quick => TrainBudget {
                 max_epochs: 6,
                 patience: 3,
-                recurrent_max_epochs: None,
             },
-            // NEXT's LSTM: about 34 s per epoch of the ARX protocol on two cores, so 8 epochs
-            // keep three seeds within the profile's 30 minutes.
+            // The paper's rule, for every method alike: up to 60 epochs, stopping after 10
+            // without validation improvement.
             Self::Paper => TrainBudget {
                 max_epochs: 60,
                 patience: 10,
-                recurrent_max_epochs: Some(8),
             },
         }
     }
@@ -211,7 +208,7 @@ pub struct ExtraTrials {
     pub payload: Vec<ManifestEntry>,
 }
 
-fn default_jobs() -> usize {
+pub(crate) fn default_jobs() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
@@ -695,11 +692,15 @@ pub fn settings(ds: &Dataset, budget: TrainBudget, g1_window: f64) -> Settings {
             ),
         ),
     };
+    // The simulated arms record at the paper's rates: L = 20, H = K = 3 samples.
+    let windows = copre_detector::windows_for(&ds.train).ok();
     Settings {
         max_epochs: budget.max_epochs,
-        recurrent_max_epochs: budget.recurrent_max_epochs,
         patience: budget.patience,
-        k: 3,
+        k: windows.map_or(3, |w| w.confirm),
+        windows: windows
+            .map(|w| format!("{}: {}", w.source, w.describe()))
+            .unwrap_or_default(),
         skip_secs: 0.5,
         calibration_rule: rule,
         evaluation_window: window,

@@ -35,9 +35,11 @@ pub struct TrainArgs {
     /// Seed of initialisation and shuffling.
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
-    /// H, the prediction horizon (samples).
-    #[arg(long, default_value_t = 3)]
-    pub horizon: usize,
+    /// H, the prediction horizon (samples). Default: the arm's windows in seconds at the
+    /// recordings' rate (3 samples for the ARX L5 at 31 Hz and the G1 arm at 50 Hz; for an arm
+    /// copre does not know, 0.08 s), as L and K are
+    #[arg(long)]
+    pub horizon: Option<usize>,
     /// Most epochs.
     #[arg(long, default_value_t = 60)]
     pub epochs: usize,
@@ -315,10 +317,10 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
         .method
         .parse()
         .map_err(|e| usage(anyhow::anyhow!("--method: {e}")))?;
+    let windows = copre_detector::windows_for(&train_runs).map_err(usage)?;
     let cfg = MethodConfig {
         train: TrainConfig {
             seed: a.seed,
-            horizon: a.horizon,
             max_epochs: a.epochs,
             patience: a.patience,
             state_exclusion: a.exclusion == "on",
@@ -330,7 +332,17 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
             ..TrainConfig::default()
         },
         ..MethodConfig::default()
-    };
+    }
+    .with_windows(&windows, a.horizon);
+    println!(
+        "windows: {} ({})",
+        windows.source,
+        copre_detector::rate::WindowSamples {
+            horizon: cfg.train.horizon,
+            ..windows
+        }
+        .describe()
+    );
     let started = std::time::Instant::now();
     let epochs = trains_by_epochs(method);
     let bar = if epochs {
@@ -434,6 +446,9 @@ pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
         artifact
             .check_joints(&r.path, &r.meta.joint_names)
             .map_err(usage)?;
+        artifact
+            .check_rate(&r.path, r.meta.sample_period_secs)
+            .map_err(usage)?;
     }
     let mut sets: Vec<(String, Vec<&RunData>)> = Vec::new();
     for r in &runs {
@@ -509,6 +524,9 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
         .check_joints(&run.path, &run.meta.joint_names)
         .map_err(usage)?;
     check_long_enough(&artifact, &run)?;
+    artifact
+        .check_rate(&run.path, run.meta.sample_period_secs)
+        .map_err(usage)?;
     let outs = evaluate_run(&artifact, &chain, &run.samples)?;
     let unit = artifact_score_unit(&artifact);
     let mut faults = 0;

@@ -161,6 +161,7 @@ fn read_logs(dir: &Path) -> anyhow::Result<(LogData, Vec<DataRow>)> {
     };
     let mut rows: BTreeMap<(String, String), DataRow> = BTreeMap::new();
     let mut joints: Option<(PathBuf, Vec<String>)> = None;
+    let mut first_period: Option<f64> = None;
     for (i, e) in manifest.files.iter().enumerate() {
         if e.role == Role::Crossfit {
             continue;
@@ -185,6 +186,10 @@ fn read_logs(dir: &Path) -> anyhow::Result<(LogData, Vec<DataRow>)> {
             }
             Some(_) => {}
         }
+        // One rate per folder: a model's windows are sample counts at its training rate.
+        let period = *first_period.get_or_insert(run.meta.sample_period_secs);
+        copre_detector::rate::check_rate(&run.path, run.meta.sample_period_secs, period)
+            .map_err(usage)?;
         let used_for = match e.role {
             Role::Train => "training",
             Role::Validation => "checkpoint selection",
@@ -334,6 +339,7 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
                 seed,
                 budget,
                 &step,
+                crate::report::harness::JobSlot::default(),
             )?;
             if v.model.method.is_seeded() {
                 r.training.push(trained.info.clone());

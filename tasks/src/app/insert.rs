@@ -279,7 +279,7 @@ pub fn run_task(
         q_start,
     } = prepared;
     let settings = spec.loop_settings(!scene.with_books);
-    let detector = model.detector(&setup.chain)?;
+    let detector = model.detector(&setup.chain, arm.nominal_period_secs())?;
     let report = run_insert(
         arm.as_mut(),
         &mut recorder,

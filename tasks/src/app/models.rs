@@ -218,14 +218,21 @@ impl LoadedModel {
         &self.origin
     }
 
-    /// A fresh detector for one episode on an arm with `chain` (`None` for no detector).
+    /// A fresh detector for one episode on an arm with `chain` sampled every `period_secs`
+    /// (`None` for no detector).
     ///
     /// # Errors
-    /// A usage error when the model's joints are not the arm's.
-    pub fn detector(&self, chain: &Chain) -> anyhow::Result<Option<StreamingDetector>> {
+    /// A usage error when the model's joints are not the arm's, or its rate is another.
+    pub fn detector(
+        &self,
+        chain: &Chain,
+        period_secs: f64,
+    ) -> anyhow::Result<Option<StreamingDetector>> {
         self.artifact
             .as_ref()
             .map(|a| {
+                a.check_rate(Path::new(&self.origin), period_secs)
+                    .map_err(usage)?;
                 StreamingDetector::new(a.clone(), chain.clone())
                     .with_context(|| format!("the model of {}", self.origin))
                     .map_err(usage)

@@ -233,7 +233,7 @@ pub fn run(
         q_start,
     } = prepared;
     let settings = spec.loop_settings(!scene.with_cup);
-    let detector = model.detector(&setup.chain)?;
+    let detector = model.detector(&setup.chain, arm.nominal_period_secs())?;
     let report = run_place(
         arm.as_mut(),
         &mut recorder,

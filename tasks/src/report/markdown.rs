@@ -177,15 +177,17 @@ pub fn render(r: &Results) -> String {
     let _ = writeln!(s, "## Settings\n");
     let _ = writeln!(
         s,
-        "- training: at most {} epochs{}, patience {}\n- decision: K = {} consecutive samples at or \
+        "- training, every method alike: at most {} epochs, patience {}\n{}- decision: K = {} consecutive samples at or \
          above γ; the first {} s of each contact-free run are not monitored\n- calibration: {}\n\
          - evaluation window: {}\n- recall CI: 95 % percentile bootstrap over physical trials \
          (seed evaluations grouped per trial), {} resamples, seed {}\n",
         st.max_epochs,
-        st.recurrent_max_epochs
-            .map(|c| format!(" ({c} for the recurrent NEXT and GRU)"))
-            .unwrap_or_default(),
         st.patience,
+        if st.windows.is_empty() {
+            String::new()
+        } else {
+            format!("- windows: {}\n", st.windows)
+        },
         st.k,
         st.skip_secs,
         st.calibration_rule,

@@ -219,9 +219,9 @@ pub(crate) mod tests {
             recorded: true,
             settings: Settings {
                 max_epochs: 1,
-                recurrent_max_epochs: None,
                 patience: 1,
                 k: 3,
+                windows: String::new(),
                 skip_secs: 0.5,
                 calibration_rule: "zero alarms".to_owned(),
                 evaluation_window: "t_ref to push end".to_owned(),

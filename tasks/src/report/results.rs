@@ -56,13 +56,13 @@ pub struct Results {
 pub struct Settings {
     /// Most training epochs.
     pub max_epochs: usize,
-    /// Most epochs of the recurrent methods (NEXT, GRU), when capped lower.
-    #[serde(default)]
-    pub recurrent_max_epochs: Option<usize>,
     /// Early-stopping patience.
     pub patience: usize,
     /// K.
     pub k: usize,
+    /// L, H and K in samples and seconds, and where they came from (empty in older results).
+    #[serde(default)]
+    pub windows: String,
     /// Unmonitored start of each contact-free run, s.
     pub skip_secs: f64,
     /// The calibration rule in words.

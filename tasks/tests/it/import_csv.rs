@@ -191,9 +191,21 @@ fn bad_rows_and_maps_name_file_row_and_column() {
 /// Two imported logs of a slow sweep with gravity torques from the URDF (rad, fixed rate, gains
 /// given) in `dir`, joint `flip`'s torque negated (`usize::MAX`: none).
 fn imported_sweeps(dir: &tempfile::TempDir, flip: usize) -> Vec<PathBuf> {
+    imported_sweeps_at(dir.path(), flip, 31.25, None)
+}
+
+/// Two imported logs of 12.8 s of slow gravity-loaded sweeps of the ARX L5 sampled at
+/// `rate_hz`, named `robot` (default: the URDF's stem, `arx_l5`), joint `flip`'s torque sign
+/// flipped (none when `flip` ≥ 6), in `dir`.
+pub(crate) fn imported_sweeps_at(
+    dir: &Path,
+    flip: usize,
+    rate_hz: f64,
+    robot: Option<&str>,
+) -> Vec<PathBuf> {
     let chain = copre_robot::models::arx_l5().expect("test set-up");
     let g = copre_robot::math::default_gravity();
-    let map = dir.path().join("map.toml");
+    let map = dir.join("map.toml");
     let cols = |p: &str| {
         format!(
             "[{}]",
@@ -206,8 +218,11 @@ fn imported_sweeps(dir: &tempfile::TempDir, flip: usize) -> Vec<PathBuf> {
     std::fs::write(
         &map,
         format!(
-            "[time]\nrate_hz = 31.25\n[columns]\nq = {}\nqd = {}\ntau = {}\nq_cmd = {}\n\
+            "{}[time]\nrate_hz = {rate_hz}\n[columns]\nq = {}\nqd = {}\ntau = {}\nq_cmd = {}\n\
              qd_cmd = {}\n[gains]\nkp = [80, 70, 70, 30, 30, 20]\nkd = [2, 2, 2, 1, 1, 0.7]\n",
+            robot
+                .map(|r| format!("robot = \"{r}\"\n"))
+                .unwrap_or_default(),
             cols("q"),
             cols("qd"),
             cols("tau"),
@@ -225,8 +240,9 @@ fn imported_sweeps(dir: &tempfile::TempDir, flip: usize) -> Vec<PathBuf> {
             .collect();
         csv.push_str(&head.join(","));
         csv.push('\n');
-        for k in 0..400 {
-            let t = k as f64 / 31.25;
+        let rows = (12.8 * rate_hz).round() as usize;
+        for k in 0..rows {
+            let t = k as f64 / rate_hz;
             let w = 0.7;
             let q: Vec<f64> = (0..6)
                 .map(|j| {
@@ -251,9 +267,9 @@ fn imported_sweeps(dir: &tempfile::TempDir, flip: usize) -> Vec<PathBuf> {
             csv.push_str(&row.join(","));
             csv.push('\n');
         }
-        let path = dir.path().join(format!("{f}.csv"));
+        let path = dir.join(format!("{f}.csv"));
         std::fs::write(&path, csv).expect("test set-up");
-        let out = dir.path().join(format!("{f}.mcap"));
+        let out = dir.join(format!("{f}.mcap"));
         let o = import(
             map.to_str().expect("test set-up"),
             &[path.to_str().expect("test set-up")],

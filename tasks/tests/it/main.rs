@@ -168,3 +168,4 @@ mod log_info;
 mod logs_benchmark;
 mod shipped_models;
 mod sim_to_detector;
+mod windows_in_seconds;
