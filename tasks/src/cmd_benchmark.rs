@@ -169,6 +169,10 @@ pub struct BenchmarkArgs {
     /// With `--logs`: label stretches closer than this are one event, s.
     #[arg(long, default_value_t = 0.1, requires = "logs", value_parser = copre_tasks::cli::secs_from_0)]
     pub merge_secs: f64,
+    /// With `--logs`: label stretches shorter than this (after merging) are switch blips,
+    /// neither events nor label-free time, s (0: every stretch is an event).
+    #[arg(long, default_value_t = 0.0, requires = "logs", value_parser = copre_tasks::cli::secs_from_0)]
+    pub min_event_secs: f64,
     /// With `--logs`: accept the recordings' URDF although its inertials or joint limits are
     /// not physical.
     #[arg(long, requires = "logs")]
@@ -837,6 +841,7 @@ pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
                 rule: crate::cmd_detect::parse_rule(&a.rule)?,
                 grace_secs: a.grace_secs,
                 merge_secs: a.merge_secs,
+                min_event_secs: a.min_event_secs,
                 allow_nonphysical: a.allow_nonphysical,
             };
             return crate::logs_bench::run(dir, &a.out, &settings);

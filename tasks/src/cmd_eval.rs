@@ -8,6 +8,10 @@
 //! running before the contact does not count). FA_t counts confirmed-alarm time over samples
 //! whose label is 0, outside `grace` after each event's end, after each log's first 0.5 s
 //! (the model's unmonitored start).
+//!
+//! Operator-switch labels bounce: a stretch shorter than `--min-event-secs` is a label blip,
+//! neither an event nor label-free time (default 0: every stretch is an event). Events shorter
+//! than K samples are counted: a contact that brief can only be confirmed inside the grace.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -46,6 +50,9 @@ pub struct EvalArgs {
     /// Label stretches closer than this are one event, s.
     #[arg(long, default_value_t = 0.1, value_parser = copre_tasks::cli::secs_from_0)]
     pub merge_secs: f64,
+    /// Label stretches shorter than this (after merging) are switch blips, not events, s.
+    #[arg(long, default_value_t = 0.0, value_parser = copre_tasks::cli::secs_from_0)]
+    pub min_event_secs: f64,
 }
 
 /// One event in the JSON.
@@ -77,7 +84,10 @@ struct EvalJson {
     k: usize,
     grace_secs: f64,
     merge_secs: f64,
+    min_event_secs: f64,
     events: usize,
+    label_blips: usize,
+    events_shorter_than_k: usize,
     event_recall: copre_detector::metrics::RecallCi,
     latency_ms: Summary,
     fa_t: f64,
@@ -99,6 +109,8 @@ pub struct LabelRule {
     pub grace_secs: f64,
     /// Label stretches closer than this are one event, s.
     pub merge_secs: f64,
+    /// Stretches shorter than this after merging are label blips, not events, s.
+    pub min_event_secs: f64,
 }
 
 /// One labelled log under a [`LabelRule`].
@@ -112,6 +124,10 @@ pub struct LabelledRun {
     pub fa_t: f64,
     /// The label-free time monitored, s.
     pub label_free_secs: f64,
+    /// Label stretches shorter than the rule's `min_event_secs`, dropped.
+    pub blips: usize,
+    /// Events shorter than K samples (at the log's median sample interval).
+    pub shorter_than_k: usize,
 }
 
 /// Scores one log against its contact labels (an empty label list: the whole log is label-free).
@@ -120,14 +136,24 @@ pub fn evaluate_labelled(
     labels: &[(f64, bool)],
     rule: LabelRule,
 ) -> LabelledRun {
-    let events = label_events(labels, rule.merge_secs);
+    let stretches = label_events(labels, rule.merge_secs);
+    let (events, blips): (Vec<LabelEvent>, Vec<LabelEvent>) = stretches
+        .into_iter()
+        .partition(|e| e.end_secs - e.start_secs >= rule.min_event_secs);
     let detected_at = event_outcomes(series, &events, rule.gamma, rule.k, rule.grace_secs);
     let label = labels_at(&series.t_secs, labels);
     let near_event = |t: f64| {
         events
             .iter()
+            .chain(&blips)
             .any(|e| t >= e.start_secs && t <= e.end_secs + rule.grace_secs)
     };
+    // K samples last (K − 1) intervals from the first to the last.
+    let k_secs = rule.k.saturating_sub(1) as f64 * median_interval_secs(&series.t_secs);
+    let shorter_than_k = events
+        .iter()
+        .filter(|e| e.end_secs - e.start_secs < k_secs)
+        .count();
     let monitored = |_: usize, i: usize| !label[i] && !near_event(series.t_secs[i]);
     let fa_t = false_alarm_fraction_where(
         std::slice::from_ref(series),
@@ -147,7 +173,32 @@ pub fn evaluate_labelled(
         detected_at,
         fa_t,
         label_free_secs,
+        blips: blips.len(),
+        shorter_than_k,
     }
+}
+
+/// The median interval between consecutive stamps, s (0 for fewer than two).
+fn median_interval_secs(t: &[f64]) -> f64 {
+    let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    d.sort_by(f64::total_cmp);
+    d[d.len() / 2]
+}
+
+/// What the event definition set aside, in words.
+pub fn label_words(blips: usize, min_event_secs: f64, short: usize, k: usize) -> String {
+    let blip_words = if min_event_secs > 0.0 {
+        format!("{blips} label stretch(es) shorter than {min_event_secs} s ignored as switch blips")
+    } else {
+        "every label stretch counted as an event (--min-event-secs 0)".to_owned()
+    };
+    format!(
+        "{blip_words}; {short} event(s) shorter than K = {k} samples (confirmable only inside \
+         the grace after their end)"
+    )
 }
 
 /// `copre eval`.
@@ -170,10 +221,14 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     let mut files = Vec::new();
     let mut event_list = Vec::new();
     let (mut alarm_secs, mut free_secs) = (0.0, 0.0);
+    let (mut blips, mut short) = (0, 0);
     for path in &a.files {
         let run = RunData::read(path, None).map_err(usage)?;
         artifact
             .check_joints(&run.path, &run.meta.joint_names)
+            .map_err(usage)?;
+        artifact
+            .check_rate(&run.path, run.meta.sample_period_secs)
             .map_err(usage)?;
         crate::cmd_detect::check_long_enough(&artifact, &run)?;
         let gt = read_ground_truth(path).map_err(usage)?;
@@ -199,8 +254,11 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
                 skip_secs: skip,
                 grace_secs: a.grace_secs,
                 merge_secs: a.merge_secs,
+                min_event_secs: a.min_event_secs,
             },
         );
+        blips += lab.blips;
+        short += lab.shorter_than_k;
         let (events, found, fa, free) =
             (lab.events, lab.detected_at, lab.fa_t, lab.label_free_secs);
         let name = path.display().to_string();
@@ -265,6 +323,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         "FA_t over label-free time: {:.2} % of {free_secs:.1} s",
         fa_t * 100.0
     );
+    println!("{}", label_words(blips, a.min_event_secs, short, k));
     if let Some(out) = &a.json {
         let j = EvalJson {
             model: a.model.display().to_string(),
@@ -273,7 +332,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             k,
             grace_secs: a.grace_secs,
             merge_secs: a.merge_secs,
+            min_event_secs: a.min_event_secs,
             events: outcomes.len(),
+            label_blips: blips,
+            events_shorter_than_k: short,
             event_recall: recall,
             latency_ms: latency,
             fa_t,
@@ -286,4 +348,62 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         println!("wrote {}", out.display());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 10 s log at 10 ms with a score of 2 during `[3, 4]` s and 0 elsewhere, labelled in
+    /// contact over `[3, 4]` s, with a one-sample label blip at 7 s and a two-sample (10 ms)
+    /// stretch at 8 s.
+    fn log() -> (ScoreSeries, Vec<(f64, bool)>) {
+        let t: Vec<f64> = (0..1000).map(|i| f64::from(i) * 0.01).collect();
+        let score = t
+            .iter()
+            .map(|&x| Some(if (3.0..=4.0).contains(&x) { 2.0 } else { 0.0 }))
+            .collect();
+        let in_contact = |x: f64| {
+            (3.0..=4.0).contains(&x) || (x - 7.0).abs() < 1e-9 || (7.995..=8.015).contains(&x)
+        };
+        let labels = t.iter().map(|&x| (x, in_contact(x))).collect();
+        (ScoreSeries { t_secs: t, score }, labels)
+    }
+
+    fn rule(min_event_secs: f64) -> LabelRule {
+        LabelRule {
+            gamma: 1.0,
+            k: 3,
+            skip_secs: 0.5,
+            grace_secs: 0.5,
+            merge_secs: 0.1,
+            min_event_secs,
+        }
+    }
+
+    #[test]
+    fn blips_shorter_than_the_minimum_are_neither_events_nor_label_free_time() {
+        let (series, labels) = log();
+        let all = evaluate_labelled(&series, &labels, rule(0.0));
+        assert_eq!((all.events.len(), all.blips), (3, 0));
+        // The blip (0 s) and the 10 ms stretch are shorter than K = 3 samples (20 ms).
+        assert_eq!(all.shorter_than_k, 2);
+        let kept = evaluate_labelled(&series, &labels, rule(0.05));
+        assert_eq!((kept.events.len(), kept.blips), (1, 2));
+        assert_eq!(kept.detected_at.len(), 1);
+        assert!(kept.detected_at[0].is_some());
+        assert_eq!(kept.shorter_than_k, 0);
+        // The blips' time (with their grace) is not label-free time either.
+        assert!(
+            (all.label_free_secs - kept.label_free_secs).abs() < 1e-9,
+            "{} s against {} s",
+            all.label_free_secs,
+            kept.label_free_secs
+        );
+        let words = label_words(kept.blips, 0.05, kept.shorter_than_k, 3);
+        assert!(
+            words.contains("2 label stretch(es) shorter than 0.05 s"),
+            "{words}"
+        );
+    }
 }

@@ -54,6 +54,8 @@ pub struct LogBenchSettings {
     pub grace_secs: f64,
     /// Label stretches closer than this are one event, s.
     pub merge_secs: f64,
+    /// Label stretches shorter than this are switch blips, not events, s.
+    pub min_event_secs: f64,
     /// Accept the recordings' URDF although it fails the physical checks.
     pub allow_nonphysical: bool,
 }
@@ -94,6 +96,26 @@ pub struct LogMethodResult {
     pub fa_t_heldout: Option<f64>,
     /// Monitored time of the held-out runs, s (per seed).
     pub heldout_secs: f64,
+    /// Every labelled event: whether and how fast each seed's model confirmed it.
+    #[serde(default)]
+    pub events: Vec<EventResult>,
+}
+
+/// One labelled event of the contact logs under one method.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EventResult {
+    /// The log.
+    pub file: String,
+    /// Label onset, s from the log's start.
+    pub start_secs: f64,
+    /// Label duration, s.
+    pub duration_secs: f64,
+    /// Seeds whose model confirmed it.
+    pub detected_seeds: usize,
+    /// Seeds evaluated.
+    pub seeds: usize,
+    /// Median latency from the onset over the detecting seeds, ms.
+    pub latency_ms: Option<f64>,
 }
 
 /// Everything a log benchmark writes to results.json.
@@ -119,6 +141,15 @@ pub struct LogResults {
     pub grace_secs: f64,
     /// Merge distance of label stretches, s.
     pub merge_secs: f64,
+    /// Stretches shorter than this are switch blips, not events, s.
+    #[serde(default)]
+    pub min_event_secs: f64,
+    /// Label stretches of the contact logs dropped as blips.
+    #[serde(default)]
+    pub label_blips: usize,
+    /// Events of the contact logs shorter than K samples.
+    #[serde(default)]
+    pub events_shorter_than_k: usize,
     /// Files per role and kind.
     pub data: Vec<DataRow>,
     /// Per method.
@@ -300,6 +331,8 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
     let variants = &s.variants;
     let mut results = Vec::new();
     let mut k_rule = 3;
+    // The labels' blips and short events: the same for every method (one K for all).
+    let (mut label_blips, mut events_shorter_than_k) = (0, 0);
     for (vi, v) in variants.iter().enumerate() {
         let seeds: Vec<u64> = if v.model.method.is_seeded() {
             s.seeds.clone()
@@ -319,8 +352,11 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
             label_free_secs: 0.0,
             fa_t_heldout: None,
             heldout_secs: 0.0,
+            events: Vec::new(),
         };
         let (mut outcomes, mut latencies) = (Vec::new(), Vec::new());
+        // Per event, in log order: its place and each seed's latency (None: missed).
+        let mut per_event: Vec<(String, f64, f64, Vec<Option<f64>>)> = Vec::new();
         let (mut fa_free, mut fa_held) = (Vec::new(), Vec::new());
         for (si, &seed) in seeds.iter().enumerate() {
             let step = format!(
@@ -367,24 +403,42 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
                 skip_secs: confirm.skip_secs,
                 grace_secs: s.grace_secs,
                 merge_secs: s.merge_secs,
+                min_event_secs: s.min_event_secs,
             };
             let (mut alarm, mut free) = (0.0, 0.0);
+            let (mut blips, mut short, mut event_no) = (0, 0, 0);
             for (run, labels) in &d.contact {
                 crate::cmd_detect::check_long_enough(artifact, run)?;
                 let outs = evaluate_run(artifact, &chain, &run.samples)
                     .with_context(|| format!("scoring {}", run.path.display()))?;
                 let lab = evaluate_labelled(&series_of(&outs), labels, rule);
+                blips += lab.blips;
+                short += lab.shorter_than_k;
                 for (i, (e, at)) in lab.events.iter().zip(&lab.detected_at).enumerate() {
                     outcomes.push(TrialOutcome {
                         trial: format!("{}#{i}", run.path.display()),
                         level: 0.0,
                         detected: at.is_some(),
                     });
-                    latencies.extend(at.map(|t| (t - e.start_secs) * 1e3));
+                    let latency = at.map(|t| (t - e.start_secs) * 1e3);
+                    latencies.extend(latency);
+                    if si == 0 {
+                        per_event.push((
+                            run.path.display().to_string(),
+                            e.start_secs,
+                            e.end_secs - e.start_secs,
+                            Vec::new(),
+                        ));
+                    }
+                    if let Some(ev) = per_event.get_mut(event_no) {
+                        ev.3.push(latency);
+                    }
+                    event_no += 1;
                 }
                 alarm += lab.fa_t * lab.label_free_secs;
                 free += lab.label_free_secs;
             }
+            (label_blips, events_shorter_than_k) = (blips, short);
             r.label_free_secs = free;
             fa_free.push(if free > 0.0 { alarm / free } else { 0.0 });
             let (mut alarm, mut monitored) = (0.0, 0.0);
@@ -404,6 +458,20 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
                 crate::cmd_detect::with_unit(gamma, 4, &r.score_unit)
             );
         }
+        r.events = per_event
+            .into_iter()
+            .map(|(file, start_secs, duration_secs, lat)| {
+                let found: Vec<f64> = lat.iter().flatten().copied().collect();
+                EventResult {
+                    file,
+                    start_secs,
+                    duration_secs,
+                    detected_seeds: found.len(),
+                    seeds: lat.len(),
+                    latency_ms: Summary::of(&found).median,
+                }
+            })
+            .collect();
         r.event_evaluations = outcomes.len();
         r.event_recall = recall_with_ci(&outcomes, BOOTSTRAP_RESAMPLES, 0.95, BOOTSTRAP_SEED);
         r.latency_ms = Summary::of(&latencies);
@@ -423,6 +491,9 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
         k: k_rule,
         grace_secs: s.grace_secs,
         merge_secs: s.merge_secs,
+        min_event_secs: s.min_event_secs,
+        label_blips,
+        events_shorter_than_k,
         data,
         methods: results,
         total_secs: start.elapsed().as_secs_f64(),
@@ -457,6 +528,50 @@ fn opt0(v: Option<f64>) -> String {
     v.map_or_else(|| "–".to_owned(), |x| format!("{x:.0}"))
 }
 
+/// One row per labelled event, one column per method: the median latency over the seeds that
+/// confirmed it, and how many did.
+fn event_table(s: &mut String, r: &LogResults) {
+    let Some(first) = r.methods.first() else {
+        return;
+    };
+    if first.events.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "\n## Per event\n\nLatency from the labelled onset, median over the seeds that \
+         confirmed the event (seeds confirming / seeds); `missed`: no seed did.\n"
+    );
+    let mut head = "| log | onset (s) | duration (s) |".to_owned();
+    let mut rule = "|---|---:|---:|".to_owned();
+    for m in &r.methods {
+        let _ = write!(head, " {} |", m.label);
+        rule.push_str("---:|");
+    }
+    let _ = writeln!(s, "{head}\n{rule}");
+    for (i, e) in first.events.iter().enumerate() {
+        let mut row = format!(
+            "| {} | {:.2} | {:.2} |",
+            std::path::Path::new(&e.file)
+                .file_name()
+                .map_or_else(|| e.file.clone(), |n| n.to_string_lossy().into_owned()),
+            e.start_secs,
+            e.duration_secs
+        );
+        for m in &r.methods {
+            let cell = match m.events.get(i) {
+                Some(x) => match x.latency_ms {
+                    Some(l) => format!("{l:.0} ms ({}/{})", x.detected_seeds, x.seeds),
+                    None => format!("missed (0/{})", x.seeds),
+                },
+                None => "–".to_owned(),
+            };
+            let _ = write!(row, " {cell} |");
+        }
+        let _ = writeln!(s, "{row}");
+    }
+}
+
 /// report.md of a log benchmark.
 pub fn render(r: &LogResults) -> String {
     let mut s = String::new();
@@ -474,14 +589,21 @@ pub fn render(r: &LogResults) -> String {
         "\n## Settings\n\nProfile {}, seeds {}, calibration rule {} (per kind), K = {}. An \
          event is a stretch of contact label (stretches closer than {} s merged); it is detected \
          when a contact is confirmed from its onset to {} s after its end, the confirmation \
-         counter restarting at the onset. FA_t: confirmed-alarm fraction of the label-free time \
-         (outside each event and its grace, after each log's unmonitored start).\n",
+         counter restarting at the onset; latency runs from the labelled onset. FA_t: \
+         confirmed-alarm fraction of the label-free time (outside each event and its grace, \
+         after each log's unmonitored start). Labels: {}.\n",
         r.profile,
         crate::report::markdown::join_seeds(&r.seeds),
         r.rule,
         r.k,
         r.merge_secs,
-        r.grace_secs
+        r.grace_secs,
+        crate::cmd_eval::label_words(
+            r.label_blips,
+            r.min_event_secs,
+            r.events_shorter_than_k,
+            r.k
+        )
     );
     let _ = writeln!(s, "## Results\n");
     let _ = writeln!(
@@ -509,6 +631,7 @@ pub fn render(r: &LogResults) -> String {
             unit_words(&m.score_unit)
         );
     }
+    event_table(&mut s, r);
     let _ = writeln!(s, "\n## Training\n");
     let _ = writeln!(
         s,

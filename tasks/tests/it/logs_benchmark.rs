@@ -117,6 +117,12 @@ fn benchmark_runs_on_imported_logs_from_a_user_manifest() {
     assert_eq!(results["format"], "copre-log-benchmark-results");
     assert_eq!(results["robot"], "lab_arm");
     assert!(report.contains("Nothing is tuned on the contact logs"));
+    // The event definition is stated, and every event has its row.
+    assert!(
+        report.contains("Labels: every label stretch counted as an event")
+            && report.contains("## Per event"),
+        "{report}"
+    );
     // Every contact log of the quick protocol pushes one stack once: one event each.
     let mut events = 0;
     for c in &contact_files {
@@ -138,6 +144,11 @@ fn benchmark_runs_on_imported_logs_from_a_user_manifest() {
         assert!(mean > 0.0);
         assert_eq!(cells[1], format!("{mean:.4}"));
         let evals = m["event_evaluations"].as_u64().unwrap() as usize;
+        assert_eq!(
+            m["events"].as_array().unwrap().len() * gammas.len(),
+            evals,
+            "one row per event, one evaluation per event and seed"
+        );
         assert_eq!(evals, events * gammas.len());
         assert_eq!(cells[2], evals.to_string());
         let r = &m["event_recall"];
