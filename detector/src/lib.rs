@@ -24,6 +24,7 @@ pub mod limits;
 pub mod method;
 pub mod method_predictor;
 pub mod metrics;
+pub mod operating;
 pub mod predictor;
 pub mod rate;
 pub mod score;

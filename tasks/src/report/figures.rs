@@ -177,6 +177,7 @@ pub fn rate_figure(r: &Results) -> Figure {
                 y_label: "detection rate (%)".to_owned(),
                 x_range: (lo - 0.5, hi + 0.5),
                 y_range: (0.0, 105.0),
+                x_log: false,
                 items,
             }
         })
@@ -196,6 +197,78 @@ pub fn rate_figure(r: &Results) -> Figure {
         panels,
         cols: 2,
         panel_px: (620, 440),
+    }
+}
+
+/// Operating curves: recall against pooled held-out FA_t per method, γ swept freely, with the
+/// calibrated thresholds' points (`plots/operating.png`). FA_t on a log axis from 0.01 %;
+/// a FA_t of 0 is drawn at its left edge.
+pub fn operating_figure(r: &Results) -> Figure {
+    const LEFT: f64 = -2.0;
+    let x_of = |fa: f64| (fa * 100.0).max(10f64.powf(LEFT)).log10();
+    let mut items = vec![Item::HLine {
+        label: Some("90 %".to_owned()),
+        y: 90.0,
+        color: GREY,
+        width: 1,
+        dash: Dash::Dotted,
+    }];
+    for (i, m) in r.methods.iter().enumerate() {
+        let Some(o) = &m.operating else {
+            continue;
+        };
+        let color = METHOD_COLORS[i % METHOD_COLORS.len()];
+        items.push(Item::Line {
+            label: Some(m.label.clone()),
+            points: o
+                .curve
+                .iter()
+                .map(|(fa, rec)| (x_of(*fa), rec * 100.0))
+                .collect(),
+            color,
+            width: 2,
+            dash: METHOD_DASHES[i % METHOD_DASHES.len()],
+            marker: None,
+        });
+        for (name, fa, rec) in &o.calibrated {
+            let (marker, what) = if name == "task" {
+                (Marker::Triangle, "task-matched γ_T")
+            } else {
+                (Marker::Circle, "combined γ_B")
+            };
+            items.push(Item::Points {
+                label: Some(format!("{}: {what}", m.label)),
+                points: vec![(x_of(*fa), rec * 100.0)],
+                color,
+                marker,
+            });
+        }
+    }
+    Figure {
+        title: vec![
+            format!(
+                "{}: recall against false-alarm time, threshold swept, per method",
+                robot_name(r)
+            ),
+            format!(
+                "profile {}, mean over seeds {}; FA_t over the held-out task-matched and broad \
+                 contact-free runs pooled; markers: the calibrated thresholds",
+                r.profile,
+                crate::report::markdown::join_seeds(&r.seeds)
+            ),
+        ],
+        panels: vec![Panel {
+            caption: "recall at FA_t at most x (a FA_t of 0 at the left edge)".to_owned(),
+            x_label: "false-alarm time FA_t (% of held-out contact-free time, log scale)"
+                .to_owned(),
+            y_label: "recall over the protocol's contact trials (%)".to_owned(),
+            x_range: (LEFT - 0.05, 50f64.log10()),
+            y_range: (0.0, 105.0),
+            x_log: true,
+            items,
+        }],
+        cols: 1,
+        panel_px: (820, 520),
     }
 }
 
@@ -280,6 +353,7 @@ pub fn curve_figure(r: &Results, m: &MethodResult, y_max: f64) -> Figure {
                 y_label: "score / γ (1 = threshold)".to_owned(),
                 x_range: super::harness::PLOT_RANGE_SECS,
                 y_range: (0.0, y_max),
+                x_log: false,
                 items,
             }
         })
@@ -406,6 +480,7 @@ fn trace_panel(t: &TrialTrace, unit: &str, y_max: f64, same: bool) -> Panel {
         y_label: score_axis(unit),
         x_range: (x0, x1),
         y_range: (0.0, y_max),
+        x_log: false,
         items,
     }
 }
@@ -455,6 +530,38 @@ pub(crate) mod tests {
             p90: vec![v + 0.5; t.len()],
             t_rel_secs: t,
         }
+    }
+
+    #[test]
+    fn operating_figure_draws_a_curve_per_method_on_a_log_axis_with_its_calibrated_points() {
+        let mut a = crate::report::tests::method("copre", "N");
+        a.operating = Some(crate::report::results::OperatingSummary {
+            recall_at: vec![(0.01, 0.8, 0.7, 0.9)],
+            curve: vec![(0.0, 0.2), (0.001, 0.5), (0.01, 0.8)],
+            calibrated: vec![("task".into(), 0.0, 0.9), ("combined".into(), 0.002, 0.6)],
+            free_secs: 100.0,
+        });
+        let b = crate::report::tests::method("dynamics", "N");
+        let fig = operating_figure(&crate::report::tests::results(vec![a, b]));
+        let p = &fig.panels[0];
+        assert!(p.x_log && p.x_label.contains("log scale"), "{}", p.x_label);
+        let lines: Vec<&Item> = p
+            .items
+            .iter()
+            .filter(|i| matches!(i, Item::Line { .. }))
+            .collect();
+        // Only the method with a curve draws one; a FA_t of 0 sits at the left edge (0.01 %).
+        assert_eq!(lines.len(), 1);
+        if let Item::Line { points, .. } = lines[0] {
+            assert_eq!(points[0], (-2.0, 20.0));
+            assert!((points[2].0 - 0.0).abs() < 1e-12 && (points[2].1 - 80.0).abs() < 1e-9);
+        }
+        let marks = p
+            .items
+            .iter()
+            .filter(|i| matches!(i, Item::Points { .. }))
+            .count();
+        assert_eq!(marks, 2);
     }
 
     #[test]

@@ -20,6 +20,9 @@ use copre_detector::metrics::{
     false_alarm_fraction_where, recall_with_ci,
 };
 use copre_detector::nn::Decoding;
+use copre_detector::operating::{
+    FalseAlarmCurve, OperatingPoint, REPORTED_BUDGETS, operating_curve, peak_confirmable, recall_at,
+};
 use copre_detector::score::Aggregation;
 use copre_detector::temporal::TemporalFilter;
 use copre_detector::{ModelArtifact, evaluate_run};
@@ -30,8 +33,8 @@ use copre_sim::protocol::{Manifest, ManifestEntry, Role, RunKind};
 use serde::{Deserialize, Serialize};
 
 use crate::report::results::{
-    CalibrationResult, Curve, GammaRecord, GroundTruthResult, MethodResult, PayloadResult, Summary,
-    TrainInfo, TrialTrace,
+    CalibrationResult, Curve, GammaRecord, GroundTruthResult, MethodResult, OperatingSummary,
+    PayloadResult, Summary, TrainInfo, TrialTrace,
 };
 
 /// Bootstrap resamples of every recall CI.
@@ -787,6 +790,12 @@ pub struct SeedEval {
     pub payload_fa_t: [Vec<(f64, f64)>; 2],
     /// The raw scores of the [`trace_files`] trials.
     pub traces: Vec<TrialTrace>,
+    /// Recall against pooled held-out FA_t as γ sweeps.
+    pub operating: Vec<OperatingPoint>,
+    /// The pooled held-out FA_t at each calibration's thresholds (`task`, `combined`).
+    pub calibrated_fa_t: [f64; 2],
+    /// The pooled held-out contact-free time, s.
+    pub free_secs: f64,
 }
 
 /// The payload masses of the data's payload-change runs, kg, ascending.
@@ -882,6 +891,32 @@ pub fn evaluate_seed(
     let mut payload_held: [Vec<(f64, ScoreSeries)>; 2] = Default::default();
     let mut traces = Vec::new();
     let trace_set = trace_files(ds);
+    // The operating curve: each protocol trial's peak confirmable score, and the held-out runs.
+    let mut peaks = Vec::new();
+    let mut free_files: Vec<&String> = Vec::new();
+    for split in &ds.splits {
+        for &i in &split.contact {
+            let t = &ds.contact[i];
+            if let Some(s) = scored.get(&t.file) {
+                peaks.push(peak_confirmable(
+                    &s.series,
+                    confirm.k,
+                    ds.window(t, g1_secs),
+                ));
+            }
+        }
+        for f in split.heldout_task.iter().chain(&split.heldout_broad) {
+            if !free_files.contains(&f) {
+                free_files.push(f);
+            }
+        }
+    }
+    let free: Vec<ScoreSeries> = free_files
+        .iter()
+        .filter_map(|f| scored.get(*f).map(|s| s.series.clone()))
+        .collect();
+    let free_curve = FalseAlarmCurve::new(&free, confirm);
+    let operating = operating_curve(&peaks, &free_curve);
     for split in &ds.splits {
         let g_t =
             calibrate_threshold(&[set(&split.cal_task)], rule, confirm).max(f64::MIN_POSITIVE);
@@ -1013,12 +1048,68 @@ pub fn evaluate_seed(
             })
             .collect()
     };
+    let pooled = |c: usize| {
+        let all: Vec<ScoreSeries> = held[c].0.iter().chain(&held[c].1).cloned().collect();
+        false_alarm_fraction_where(&all, 1.0, confirm.k, confirm.skip_secs, &|_, _| true)
+    };
     SeedEval {
         gammas,
         fa_t: [fa(0), fa(1)],
         payload_fa_t: [payload_fa(0), payload_fa(1)],
         evals,
         traces,
+        operating,
+        calibrated_fa_t: [pooled(0), pooled(1)],
+        free_secs: free_curve.monitored_secs(),
+    }
+}
+
+/// The FA_t grid of the operating-curve plot: 0 and 40 log-spaced values from 0.01 % to 50 %.
+fn operating_grid() -> Vec<f64> {
+    std::iter::once(0.0)
+        .chain((0..40).map(|i| 10f64.powf(-4.0 + f64::from(i) * (4.0 - 0.301) / 39.0)))
+        .collect()
+}
+
+/// The seeds' operating curves and calibrated points pooled into one summary.
+fn operating_summary(
+    per_seed: &[SeedEval],
+    calibrations: &[CalibrationResult],
+) -> OperatingSummary {
+    let n = per_seed.len().max(1) as f64;
+    let recall_at_budget = |b: f64| -> Vec<f64> {
+        per_seed
+            .iter()
+            .map(|s| recall_at(&s.operating, b))
+            .collect()
+    };
+    let recall_at_budgets = REPORTED_BUDGETS
+        .iter()
+        .map(|&b| {
+            let r = recall_at_budget(b);
+            let lo = r.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = r.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            (b, r.iter().sum::<f64>() / n, lo.min(hi), hi.max(lo))
+        })
+        .collect();
+    let curve = operating_grid()
+        .into_iter()
+        .map(|b| (b, recall_at_budget(b).iter().sum::<f64>() / n))
+        .collect();
+    let calibrated = ["task", "combined"]
+        .into_iter()
+        .enumerate()
+        .filter_map(|(c, name)| {
+            let cal = calibrations.iter().find(|x| x.name == name)?;
+            let fa = per_seed.iter().map(|s| s.calibrated_fa_t[c]).sum::<f64>() / n;
+            Some((name.to_owned(), fa, cal.recall.recall))
+        })
+        .collect();
+    OperatingSummary {
+        recall_at: recall_at_budgets,
+        curve,
+        calibrated,
+        free_secs: per_seed.iter().map(|s| s.free_secs).sum::<f64>() / n,
     }
 }
 
@@ -1141,6 +1232,7 @@ pub fn summarise(
             });
         }
     }
+    let operating = operating_summary(per_seed, &calibrations);
     MethodResult {
         name: variant.name.clone(),
         label: variant.label.clone(),
@@ -1162,6 +1254,7 @@ pub fn summarise(
             .map(|s| s.traces.clone())
             .unwrap_or_default(),
         trace_plot: None,
+        operating: Some(operating),
     }
 }
 

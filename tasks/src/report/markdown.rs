@@ -125,6 +125,54 @@ pub fn fa_t_explanation(r: &Results) -> String {
     s
 }
 
+/// Recall at equal false-alarm time: each method's operating curve read at the reported
+/// budgets, beside its calibrated thresholds' points.
+fn operating_table(s: &mut String, r: &Results) {
+    let rows: Vec<_> = r
+        .methods
+        .iter()
+        .filter_map(|m| m.operating.as_ref().map(|o| (m, o)))
+        .collect();
+    let Some((_, first)) = rows.first() else {
+        return;
+    };
+    let _ = writeln!(s, "## Recall at equal false-alarm time\n");
+    let _ = writeln!(
+        s,
+        "Each method's threshold swept freely (no calibration): recall over the protocol's \
+         contact trials against FA_t over all held-out contact-free runs pooled (task-matched \
+         and broad, time-weighted: {:.0} s per seed), the best recall whose FA_t is at most the \
+         budget; mean over seeds (lowest–highest). `plots/operating.png` draws the curves. The \
+         last columns place the calibrated thresholds on the same axes.\n",
+        first.free_secs
+    );
+    let mut head = "| method |".to_owned();
+    let mut rule = "|---|".to_owned();
+    for (b, ..) in &first.recall_at {
+        let _ = write!(head, " recall (%) at FA_t ≤ {} % |", b * 100.0);
+        rule.push_str("---:|");
+    }
+    head.push_str(" γ_T: FA_t, recall | γ_B: FA_t, recall |");
+    rule.push_str("---:|---:|");
+    let _ = writeln!(s, "{head}\n{rule}");
+    for (m, o) in &rows {
+        let mut row = format!("| {} |", m.label);
+        for (_, mean, lo, hi) in &o.recall_at {
+            let _ = write!(row, " {} ({}–{}) |", pct1(*mean), pct1(*lo), pct1(*hi));
+        }
+        for name in ["task", "combined"] {
+            match o.calibrated.iter().find(|(n, ..)| n == name) {
+                Some((_, fa, rec)) => {
+                    let _ = write!(row, " {} %, {} % |", pct2(*fa), pct1(*rec));
+                }
+                None => row.push_str(" – |"),
+            }
+        }
+        let _ = writeln!(s, "{row}");
+    }
+    let _ = writeln!(s);
+}
+
 /// The report's text.
 pub fn render(r: &Results) -> String {
     let mut s = String::new();
@@ -256,6 +304,7 @@ pub fn render(r: &Results) -> String {
     }
     let _ = writeln!(s);
     let _ = writeln!(s, "{}", fa_t_explanation(r));
+    operating_table(&mut s, r);
 
     let _ = writeln!(s, "## Beyond the paper: simulator ground truth\n");
     let _ = writeln!(

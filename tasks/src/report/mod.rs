@@ -71,6 +71,12 @@ pub fn write_outputs(out: &Path, results: &mut Results) -> anyhow::Result<()> {
         plot::save(&figures::rate_figure(results), &out.join(&rel))?;
         results.rate_plot = Some(rel);
     }
+    if results.methods.iter().any(|m| m.operating.is_some()) {
+        plot::save(
+            &figures::operating_figure(results),
+            &plots.join("operating.png"),
+        )?;
+    }
     let curve_top = figures::curve_y_max(&results.methods);
     for i in 0..results.methods.len() {
         let m = &results.methods[i];
@@ -167,6 +173,7 @@ pub(crate) mod tests {
             score_unit: unit.to_owned(),
             traces: Vec::new(),
             trace_plot: None,
+            operating: None,
         }
     }
 

@@ -199,6 +199,9 @@ pub struct Panel {
     pub x_range: (f64, f64),
     /// Y range.
     pub y_range: (f64, f64),
+    /// Whether x coordinates (and `x_range`) are decimal logarithms of the value: the ticks
+    /// then show the value itself.
+    pub x_log: bool,
     /// What it draws, in order (later on top).
     pub items: Vec<Item>,
 }
@@ -362,6 +365,13 @@ fn tick_text(v: f64, span: f64) -> String {
     }
 }
 
+/// The value of a decimal-log coordinate, with the decimals it needs (0.001, 0.03, 2, 50).
+fn log_tick_text(v: f64) -> String {
+    let x = 10f64.powf(v);
+    let decimals = (-x.log10().floor()).clamp(0.0, 6.0) as usize;
+    format!("{x:.decimals$}")
+}
+
 /// The finite stretches of a polyline.
 fn segments(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
     let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
@@ -397,7 +407,14 @@ fn draw_panel(area: &DrawingArea<BitMapBackend<'_>, Shift>, p: &Panel) -> anyhow
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(plot_err)?;
     let (xs, ys) = (x1 - x0, y1 - y0);
-    let x_fmt = move |v: &f64| tick_text(*v, xs);
+    let x_log = p.x_log;
+    let x_fmt = move |v: &f64| {
+        if x_log {
+            log_tick_text(*v)
+        } else {
+            tick_text(*v, xs)
+        }
+    };
     let y_fmt = move |v: &f64| tick_text(*v, ys);
     chart
         .configure_mesh()
@@ -725,6 +742,7 @@ mod tests {
                 y_label: "score (N)".into(),
                 x_range: (0.0, 10.0),
                 y_range: (0.0, 5.0),
+                x_log: false,
                 items,
             }],
             cols: 1,
@@ -793,6 +811,14 @@ mod tests {
     fn segments_break_at_nan() {
         let s = segments(&[(0.0, 1.0), (1.0, f64::NAN), (2.0, 1.0), (3.0, 2.0)]);
         assert_eq!(s, vec![vec![(0.0, 1.0)], vec![(2.0, 1.0), (3.0, 2.0)]]);
+    }
+
+    #[test]
+    fn log_ticks_show_the_value() {
+        assert_eq!(log_tick_text(-2.0), "0.01");
+        assert_eq!(log_tick_text(0.0), "1");
+        assert_eq!(log_tick_text(1.0), "10");
+        assert_eq!(log_tick_text(-1.5), "0.03");
     }
 
     #[test]

@@ -279,6 +279,23 @@ pub struct MethodResult {
     /// The plot of [`Self::traces`] (relative to the output folder), if drawn.
     #[serde(default)]
     pub trace_plot: Option<String>,
+    /// Recall against FA_t as γ sweeps (absent in older results).
+    #[serde(default)]
+    pub operating: Option<OperatingSummary>,
+}
+
+/// A method's operating curve over the seeds: the protocol's contact trials against the pooled
+/// held-out contact-free runs (task-matched and broad, time-weighted), γ swept freely.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct OperatingSummary {
+    /// Recall at FA_t at most each reported budget: (budget, mean, lowest, highest over seeds).
+    pub recall_at: Vec<(f64, f64, f64, f64)>,
+    /// (FA_t, mean recall over seeds at FA_t at most that) on a log grid, for the plot.
+    pub curve: Vec<(f64, f64)>,
+    /// The calibrated thresholds' points: (calibration, pooled FA_t, recall), means over seeds.
+    pub calibrated: Vec<(String, f64, f64)>,
+    /// Held-out contact-free time per seed, s.
+    pub free_secs: f64,
 }
 
 /// One contact trial's raw score around its push, with both thresholds, the engine's contact
