@@ -66,12 +66,22 @@ pub struct FalseAlarmCurve {
 impl FalseAlarmCurve {
     /// The curve of `set` under `rule` (its K and unmonitored start).
     pub fn new(set: &[ScoreSeries], rule: ConfirmRule) -> Self {
+        Self::new_where(set, rule, &|_, _| true)
+    }
+
+    /// The curve of `set` under `rule` over the samples `monitored(run, sample)` keeps (the
+    /// label-free time of labelled logs, say).
+    pub fn new_where(
+        set: &[ScoreSeries],
+        rule: ConfirmRule,
+        monitored: &dyn Fn(usize, usize) -> bool,
+    ) -> Self {
         let mut pairs: Vec<(f64, f64)> = Vec::new();
         let mut total = 0.0;
-        for s in set {
+        for (r, s) in set.iter().enumerate() {
             let m = k_minima(&s.score, rule.k);
             let w = sample_weights(&s.t_secs);
-            for i in monitored_range(s, rule.skip_secs) {
+            for i in monitored_range(s, rule.skip_secs).filter(|&i| monitored(r, i)) {
                 total += w[i];
                 if let Some(v) = m[i] {
                     pairs.push((v, w[i]));
@@ -194,7 +204,12 @@ mod tests {
             skip_secs: 0.5,
         };
         let curve = FalseAlarmCurve::new(&set, rule);
+        let odd = |_: usize, i: usize| i % 2 == 1;
+        let masked = FalseAlarmCurve::new_where(&set, rule, &odd);
         for g in [0.0, 0.2, 0.5, 0.7, 0.9, 0.95, 1.5] {
+            let direct_masked =
+                crate::metrics::false_alarm_fraction_where(&set, g, rule.k, rule.skip_secs, &odd);
+            assert!((masked.fa_t(g) - direct_masked).abs() < 1e-12);
             let direct = false_alarm_fraction(&set, g, rule);
             assert!(
                 (curve.fa_t(g) - direct).abs() < 1e-12,

@@ -128,6 +128,8 @@ pub struct LabelledRun {
     pub blips: usize,
     /// Events shorter than K samples (at the log's median sample interval).
     pub shorter_than_k: usize,
+    /// Per sample: label-free and outside every event, blip and grace (FA_t's time).
+    pub label_free: Vec<bool>,
 }
 
 /// Scores one log against its contact labels (an empty label list: the whole log is label-free).
@@ -168,6 +170,7 @@ pub fn evaluate_labelled(
         .filter(|&i| series.t_secs[i] >= t0 + rule.skip_secs && monitored(0, i))
         .map(|i| w[i])
         .sum();
+    let label_free = (0..series.t_secs.len()).map(|i| monitored(0, i)).collect();
     LabelledRun {
         events,
         detected_at,
@@ -175,6 +178,7 @@ pub fn evaluate_labelled(
         label_free_secs,
         blips: blips.len(),
         shorter_than_k,
+        label_free,
     }
 }
 

@@ -25,7 +25,10 @@ use anyhow::Context as _;
 use copre_detector::calibrate::{CalibrationRule, ScoreSeries};
 use copre_detector::dataset::{MANIFEST_FILE, Manifest, ManifestEntry, Role, RunData};
 use copre_detector::evaluate_run;
-use copre_detector::metrics::{RecallCi, TrialOutcome, recall_with_ci};
+use copre_detector::metrics::{EvalWindow, RecallCi, TrialOutcome, recall_with_ci};
+use copre_detector::operating::{
+    FalseAlarmCurve, OperatingPoint, operating_curve, peak_confirmable,
+};
 use copre_robot::recording::read_ground_truth;
 use serde::{Deserialize, Serialize};
 
@@ -99,6 +102,9 @@ pub struct LogMethodResult {
     /// Every labelled event: whether and how fast each seed's model confirmed it.
     #[serde(default)]
     pub events: Vec<EventResult>,
+    /// Event recall against FA_t with the threshold swept (absent in older results).
+    #[serde(default)]
+    pub operating: Option<crate::report::results::OperatingSummary>,
 }
 
 /// One labelled event of the contact logs under one method.
@@ -308,6 +314,254 @@ fn series_of(outs: &[copre_detector::stream::DetectorOutput]) -> ScoreSeries {
     }
 }
 
+/// What one seed's calibrated model did on the logs.
+struct SeedLogEval {
+    /// K of the model's rule.
+    k: usize,
+    /// Per event, in log order: (log, onset s, duration s, latency ms if confirmed).
+    events: Vec<(String, f64, f64, Option<f64>)>,
+    /// FA_t and time of the contact logs' label-free stretches.
+    fa_label_free: (f64, f64),
+    /// FA_t and time of the held-out logs (time 0 without any).
+    fa_heldout: (f64, f64),
+    /// Label blips dropped, events shorter than K samples.
+    blips: usize,
+    shorter_than_k: usize,
+    /// Recall against FA_t with γ swept, its contact-free time, and the calibrated point.
+    operating: Vec<OperatingPoint>,
+    operating_free_secs: f64,
+    calibrated: (f64, f64),
+}
+
+/// Scores the contact and held-out logs with a calibrated `artifact` under `rule`.
+///
+/// # Errors
+/// Logs too short for the model; scoring errors naming the file.
+fn evaluate_logs(
+    d: &LogData,
+    chain: &copre_robot::Chain,
+    artifact: &copre_detector::ModelArtifact,
+    rule: LabelRule,
+) -> anyhow::Result<SeedLogEval> {
+    let confirm = artifact.config.confirm;
+    let mut e = SeedLogEval {
+        k: confirm.k,
+        events: Vec::new(),
+        fa_label_free: (0.0, 0.0),
+        fa_heldout: (0.0, 0.0),
+        blips: 0,
+        shorter_than_k: 0,
+        operating: Vec::new(),
+        operating_free_secs: 0.0,
+        calibrated: (0.0, 0.0),
+    };
+    let (mut peaks, mut contact_series, mut masks) = (Vec::new(), Vec::new(), Vec::new());
+    let mut alarm = 0.0;
+    for (run, labels) in &d.contact {
+        crate::cmd_detect::check_long_enough(artifact, run)?;
+        let outs = evaluate_run(artifact, chain, &run.samples)
+            .with_context(|| format!("scoring {}", run.path.display()))?;
+        let series = series_of(&outs);
+        let lab = evaluate_labelled(&series, labels, rule);
+        e.blips += lab.blips;
+        e.shorter_than_k += lab.shorter_than_k;
+        for (ev, at) in lab.events.iter().zip(&lab.detected_at) {
+            let window = EvalWindow {
+                t_start_secs: ev.start_secs,
+                t_end_secs: ev.end_secs + rule.grace_secs,
+            };
+            peaks.push(peak_confirmable(&series, confirm.k, window));
+            e.events.push((
+                run.path.display().to_string(),
+                ev.start_secs,
+                ev.end_secs - ev.start_secs,
+                at.map(|t| (t - ev.start_secs) * 1e3),
+            ));
+        }
+        alarm += lab.fa_t * lab.label_free_secs;
+        e.fa_label_free.1 += lab.label_free_secs;
+        masks.push(lab.label_free);
+        contact_series.push(series);
+    }
+    e.fa_label_free.0 = alarm / e.fa_label_free.1.max(f64::MIN_POSITIVE);
+    let (mut alarm, mut held_series) = (0.0, Vec::new());
+    for run in &d.heldout {
+        let outs = evaluate_run(artifact, chain, &run.samples)
+            .with_context(|| format!("scoring {}", run.path.display()))?;
+        let series = series_of(&outs);
+        let lab = evaluate_labelled(&series, &[], rule);
+        alarm += lab.fa_t * lab.label_free_secs;
+        e.fa_heldout.1 += lab.label_free_secs;
+        held_series.push(series);
+    }
+    e.fa_heldout.0 = alarm / e.fa_heldout.1.max(f64::MIN_POSITIVE);
+    // The operating curve's FA_t: the held-out logs when there are any, else the contact logs'
+    // label-free time, as the results table's.
+    let free = if held_series.is_empty() {
+        FalseAlarmCurve::new_where(&contact_series, confirm, &|r, i| masks[r][i])
+    } else {
+        FalseAlarmCurve::new(&held_series, confirm)
+    };
+    e.operating = operating_curve(&peaks, &free);
+    e.operating_free_secs = free.monitored_secs();
+    let detected = peaks.iter().flatten().filter(|&&p| p >= rule.gamma).count();
+    e.calibrated = (
+        free.fa_t(rule.gamma),
+        detected as f64 / peaks.len().max(1) as f64,
+    );
+    Ok(e)
+}
+
+/// Trains, calibrates and evaluates one method over its seeds; also returns its last seed's
+/// evaluation (for the labels' counts, which no method changes).
+///
+/// # Errors
+/// Training, calibration and scoring errors.
+fn run_method(
+    d: &LogData,
+    chain: &copre_robot::Chain,
+    s: &LogBenchSettings,
+    budget: crate::report::harness::TrainBudget,
+    (vi, v): (usize, &crate::report::harness::Variant),
+) -> anyhow::Result<(LogMethodResult, Option<SeedLogEval>)> {
+    let seeds: Vec<u64> = if v.model.method.is_seeded() {
+        s.seeds.clone()
+    } else {
+        s.seeds.iter().take(1).copied().collect()
+    };
+    let mut r = LogMethodResult {
+        name: v.name.clone(),
+        label: v.label.clone(),
+        gammas: Vec::new(),
+        score_unit: String::new(),
+        training: Vec::new(),
+        event_evaluations: 0,
+        event_recall: recall_with_ci(&[], 1, 0.95, BOOTSTRAP_SEED),
+        latency_ms: Summary::default(),
+        fa_t_label_free: 0.0,
+        label_free_secs: 0.0,
+        fa_t_heldout: None,
+        heldout_secs: 0.0,
+        events: Vec::new(),
+        operating: None,
+    };
+    let mut evals: Vec<SeedLogEval> = Vec::new();
+    for (si, &seed) in seeds.iter().enumerate() {
+        let step = format!(
+            "[{}/{}] {} seed {seed} ({}/{})",
+            vi + 1,
+            s.variants.len(),
+            v.label,
+            si + 1,
+            seeds.len()
+        );
+        let mut trained = train_on(
+            &d.train,
+            &d.validation,
+            chain,
+            &v.model,
+            seed,
+            budget,
+            &step,
+            crate::report::harness::JobSlot::default(),
+        )?;
+        if v.model.method.is_seeded() {
+            r.training.push(trained.info.clone());
+        }
+        let artifact = &mut trained.artifact;
+        let mut sets: Vec<(String, Vec<&RunData>)> = Vec::new();
+        for run in &d.calibration {
+            let name = run.kind.clone().unwrap_or_else(|| "all".to_owned());
+            match sets.iter_mut().find(|(n, _)| *n == name) {
+                Some((_, runs)) => runs.push(run),
+                None => sets.push((name, vec![run])),
+            }
+        }
+        let gamma = artifact
+            .calibrate(chain, &sets, s.rule)
+            .with_context(|| format!("calibrating {} (seed {seed})", v.label))?
+            .gamma;
+        r.gammas.push((seed, gamma));
+        r.score_unit = crate::cmd_detect::artifact_score_unit(artifact).to_owned();
+        let confirm = artifact.config.confirm;
+        let rule = LabelRule {
+            gamma,
+            k: confirm.k,
+            skip_secs: confirm.skip_secs,
+            grace_secs: s.grace_secs,
+            merge_secs: s.merge_secs,
+            min_event_secs: s.min_event_secs,
+        };
+        evals.push(evaluate_logs(d, chain, artifact, rule)?);
+        eprintln!(
+            "{step}: threshold γ = {}, evaluated",
+            crate::cmd_detect::with_unit(gamma, 4, &r.score_unit)
+        );
+    }
+    summarise_logs(&mut r, &evals);
+    Ok((r, evals.pop()))
+}
+
+/// Pools the seeds' evaluations into `r`.
+fn summarise_logs(r: &mut LogMethodResult, evals: &[SeedLogEval]) {
+    let n = evals.len().max(1) as f64;
+    let mut outcomes = Vec::new();
+    let mut latencies = Vec::new();
+    for e in evals {
+        for (i, (file, _, _, latency)) in e.events.iter().enumerate() {
+            outcomes.push(TrialOutcome {
+                trial: format!("{file}#{i}"),
+                level: 0.0,
+                detected: latency.is_some(),
+            });
+            latencies.extend(*latency);
+        }
+    }
+    r.events = evals
+        .first()
+        .map(|first| {
+            first
+                .events
+                .iter()
+                .enumerate()
+                .map(|(i, (file, start_secs, duration_secs, _))| {
+                    let lat: Vec<Option<f64>> = evals
+                        .iter()
+                        .filter_map(|e| e.events.get(i).map(|x| x.3))
+                        .collect();
+                    let found: Vec<f64> = lat.iter().flatten().copied().collect();
+                    EventResult {
+                        file: file.clone(),
+                        start_secs: *start_secs,
+                        duration_secs: *duration_secs,
+                        detected_seeds: found.len(),
+                        seeds: lat.len(),
+                        latency_ms: Summary::of(&found).median,
+                    }
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    r.event_evaluations = outcomes.len();
+    r.event_recall = recall_with_ci(&outcomes, BOOTSTRAP_RESAMPLES, 0.95, BOOTSTRAP_SEED);
+    r.latency_ms = Summary::of(&latencies);
+    r.fa_t_label_free = evals.iter().map(|e| e.fa_label_free.0).sum::<f64>() / n;
+    r.label_free_secs = evals.last().map_or(0.0, |e| e.fa_label_free.1);
+    r.heldout_secs = evals.last().map_or(0.0, |e| e.fa_heldout.1);
+    r.fa_t_heldout =
+        (r.heldout_secs > 0.0).then(|| evals.iter().map(|e| e.fa_heldout.0).sum::<f64>() / n);
+    let curves: Vec<Vec<OperatingPoint>> = evals.iter().map(|e| e.operating.clone()).collect();
+    let calibrated = vec![(
+        "calibrated".to_owned(),
+        evals.iter().map(|e| e.calibrated.0).sum::<f64>() / n,
+        evals.iter().map(|e| e.calibrated.1).sum::<f64>() / n,
+    )];
+    let free_secs = evals.iter().map(|e| e.operating_free_secs).sum::<f64>() / n;
+    r.operating = Some(crate::report::harness::pool_operating(
+        &curves, calibrated, free_secs,
+    ));
+}
+
 /// Runs the benchmark on the log folder `dir` into `out`.
 ///
 /// # Errors
@@ -328,156 +582,16 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
         d.train[0].meta.robot
     );
     let budget = s.profile.budget();
-    let variants = &s.variants;
     let mut results = Vec::new();
     let mut k_rule = 3;
     // The labels' blips and short events: the same for every method (one K for all).
     let (mut label_blips, mut events_shorter_than_k) = (0, 0);
-    for (vi, v) in variants.iter().enumerate() {
-        let seeds: Vec<u64> = if v.model.method.is_seeded() {
-            s.seeds.clone()
-        } else {
-            s.seeds.iter().take(1).copied().collect()
-        };
-        let mut r = LogMethodResult {
-            name: v.name.clone(),
-            label: v.label.clone(),
-            gammas: Vec::new(),
-            score_unit: String::new(),
-            training: Vec::new(),
-            event_evaluations: 0,
-            event_recall: recall_with_ci(&[], 1, 0.95, BOOTSTRAP_SEED),
-            latency_ms: Summary::default(),
-            fa_t_label_free: 0.0,
-            label_free_secs: 0.0,
-            fa_t_heldout: None,
-            heldout_secs: 0.0,
-            events: Vec::new(),
-        };
-        let (mut outcomes, mut latencies) = (Vec::new(), Vec::new());
-        // Per event, in log order: its place and each seed's latency (None: missed).
-        let mut per_event: Vec<(String, f64, f64, Vec<Option<f64>>)> = Vec::new();
-        let (mut fa_free, mut fa_held) = (Vec::new(), Vec::new());
-        for (si, &seed) in seeds.iter().enumerate() {
-            let step = format!(
-                "[{}/{}] {} seed {seed} ({}/{})",
-                vi + 1,
-                variants.len(),
-                v.label,
-                si + 1,
-                seeds.len()
-            );
-            let mut trained = train_on(
-                &d.train,
-                &d.validation,
-                &chain,
-                &v.model,
-                seed,
-                budget,
-                &step,
-                crate::report::harness::JobSlot::default(),
-            )?;
-            if v.model.method.is_seeded() {
-                r.training.push(trained.info.clone());
-            }
-            let artifact = &mut trained.artifact;
-            let mut sets: Vec<(String, Vec<&RunData>)> = Vec::new();
-            for run in &d.calibration {
-                let name = run.kind.clone().unwrap_or_else(|| "all".to_owned());
-                match sets.iter_mut().find(|(n, _)| *n == name) {
-                    Some((_, runs)) => runs.push(run),
-                    None => sets.push((name, vec![run])),
-                }
-            }
-            let gamma = artifact
-                .calibrate(&chain, &sets, s.rule)
-                .with_context(|| format!("calibrating {} (seed {seed})", v.label))?
-                .gamma;
-            r.gammas.push((seed, gamma));
-            r.score_unit = crate::cmd_detect::artifact_score_unit(artifact).to_owned();
-            let confirm = artifact.config.confirm;
-            k_rule = confirm.k;
-            let rule = LabelRule {
-                gamma,
-                k: confirm.k,
-                skip_secs: confirm.skip_secs,
-                grace_secs: s.grace_secs,
-                merge_secs: s.merge_secs,
-                min_event_secs: s.min_event_secs,
-            };
-            let (mut alarm, mut free) = (0.0, 0.0);
-            let (mut blips, mut short, mut event_no) = (0, 0, 0);
-            for (run, labels) in &d.contact {
-                crate::cmd_detect::check_long_enough(artifact, run)?;
-                let outs = evaluate_run(artifact, &chain, &run.samples)
-                    .with_context(|| format!("scoring {}", run.path.display()))?;
-                let lab = evaluate_labelled(&series_of(&outs), labels, rule);
-                blips += lab.blips;
-                short += lab.shorter_than_k;
-                for (i, (e, at)) in lab.events.iter().zip(&lab.detected_at).enumerate() {
-                    outcomes.push(TrialOutcome {
-                        trial: format!("{}#{i}", run.path.display()),
-                        level: 0.0,
-                        detected: at.is_some(),
-                    });
-                    let latency = at.map(|t| (t - e.start_secs) * 1e3);
-                    latencies.extend(latency);
-                    if si == 0 {
-                        per_event.push((
-                            run.path.display().to_string(),
-                            e.start_secs,
-                            e.end_secs - e.start_secs,
-                            Vec::new(),
-                        ));
-                    }
-                    if let Some(ev) = per_event.get_mut(event_no) {
-                        ev.3.push(latency);
-                    }
-                    event_no += 1;
-                }
-                alarm += lab.fa_t * lab.label_free_secs;
-                free += lab.label_free_secs;
-            }
-            (label_blips, events_shorter_than_k) = (blips, short);
-            r.label_free_secs = free;
-            fa_free.push(if free > 0.0 { alarm / free } else { 0.0 });
-            let (mut alarm, mut monitored) = (0.0, 0.0);
-            for run in &d.heldout {
-                let outs = evaluate_run(artifact, &chain, &run.samples)
-                    .with_context(|| format!("scoring {}", run.path.display()))?;
-                let lab = evaluate_labelled(&series_of(&outs), &[], rule);
-                alarm += lab.fa_t * lab.label_free_secs;
-                monitored += lab.label_free_secs;
-            }
-            r.heldout_secs = monitored;
-            if monitored > 0.0 {
-                fa_held.push(alarm / monitored);
-            }
-            eprintln!(
-                "{step}: threshold γ = {}, evaluated",
-                crate::cmd_detect::with_unit(gamma, 4, &r.score_unit)
-            );
+    for (vi, v) in s.variants.iter().enumerate() {
+        let (r, last) = run_method(&d, &chain, s, budget, (vi, v))?;
+        if let Some(e) = last {
+            k_rule = e.k;
+            (label_blips, events_shorter_than_k) = (e.blips, e.shorter_than_k);
         }
-        r.events = per_event
-            .into_iter()
-            .map(|(file, start_secs, duration_secs, lat)| {
-                let found: Vec<f64> = lat.iter().flatten().copied().collect();
-                EventResult {
-                    file,
-                    start_secs,
-                    duration_secs,
-                    detected_seeds: found.len(),
-                    seeds: lat.len(),
-                    latency_ms: Summary::of(&found).median,
-                }
-            })
-            .collect();
-        r.event_evaluations = outcomes.len();
-        r.event_recall = recall_with_ci(&outcomes, BOOTSTRAP_RESAMPLES, 0.95, BOOTSTRAP_SEED);
-        r.latency_ms = Summary::of(&latencies);
-        r.fa_t_label_free = fa_free.iter().sum::<f64>() / fa_free.len().max(1) as f64;
-        r.fa_t_heldout =
-            (!fa_held.is_empty()).then(|| fa_held.iter().sum::<f64>() / fa_held.len() as f64);
         results.push(r);
     }
     let res = LogResults {
@@ -501,6 +615,28 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let json = serde_json::to_string_pretty(&res).context("serialising results.json")?;
     crate::report::write_atomically(&out.join("results.json"), &(json + "\n"))?;
+    let methods: Vec<(String, &crate::report::results::OperatingSummary)> = res
+        .methods
+        .iter()
+        .filter_map(|m| m.operating.as_ref().map(|o| (m.label.clone(), o)))
+        .collect();
+    if !methods.is_empty() {
+        let plots = out.join("plots");
+        std::fs::create_dir_all(&plots).with_context(|| format!("creating {}", plots.display()))?;
+        let fig = crate::report::figures::operating_figure_of(
+            &res.robot,
+            &format!(
+                "your logs, profile {}, mean over seeds {}; FA_t over {}; markers: the \
+                 calibrated thresholds",
+                res.profile,
+                crate::report::markdown::join_seeds(&res.seeds),
+                operating_free_words(&res)
+            ),
+            "event recall over the contact logs (%)",
+            &methods,
+        );
+        crate::report::plot::save(&fig, &plots.join("operating.png"))?;
+    }
     crate::report::write_atomically(&out.join("report.md"), &render(&res))?;
     for m in &res.methods {
         println!(
@@ -526,6 +662,57 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
 
 fn opt0(v: Option<f64>) -> String {
     v.map_or_else(|| "–".to_owned(), |x| format!("{x:.0}"))
+}
+
+/// What the operating curve's FA_t is measured over, in words.
+fn operating_free_words(r: &LogResults) -> &'static str {
+    if r.methods.iter().any(|m| m.fa_t_heldout.is_some()) {
+        "the held-out logs"
+    } else {
+        "the contact logs' label-free time (no held-out logs)"
+    }
+}
+
+/// Recall at equal false-alarm time, one row per method.
+fn operating_rows(s: &mut String, r: &LogResults) {
+    let rows: Vec<_> = r
+        .methods
+        .iter()
+        .filter_map(|m| m.operating.as_ref().map(|o| (m, o)))
+        .collect();
+    let Some((_, first)) = rows.first() else {
+        return;
+    };
+    let _ = writeln!(
+        s,
+        "\n## Recall at equal false-alarm time\n\nEach method's threshold swept freely (no \
+         calibration): event recall against FA_t over {} ({:.0} s per seed), the best recall \
+         whose FA_t is at most the budget; mean over seeds (lowest–highest). \
+         `plots/operating.png` draws the curves; the last column is the calibrated threshold's \
+         point on the same axes.\n",
+        operating_free_words(r),
+        first.free_secs
+    );
+    let mut head = "| method |".to_owned();
+    let mut rule = "|---|".to_owned();
+    for (b, ..) in &first.recall_at {
+        let _ = write!(head, " event recall (%) at FA_t ≤ {} % |", b * 100.0);
+        rule.push_str("---:|");
+    }
+    let _ = writeln!(s, "{head} calibrated γ: FA_t, recall |\n{rule}---:|");
+    for (m, o) in &rows {
+        let mut row = format!("| {} |", m.label);
+        for (_, mean, lo, hi) in &o.recall_at {
+            let _ = write!(row, " {} ({}–{}) |", pct1(*mean), pct1(*lo), pct1(*hi));
+        }
+        match o.calibrated.first() {
+            Some((_, fa, rec)) => {
+                let _ = write!(row, " {} %, {} % |", pct2(*fa), pct1(*rec));
+            }
+            None => row.push_str(" – |"),
+        }
+        let _ = writeln!(s, "{row}");
+    }
 }
 
 /// One row per labelled event, one column per method: the median latency over the seeds that
@@ -631,6 +818,7 @@ pub fn render(r: &LogResults) -> String {
             unit_words(&m.score_unit)
         );
     }
+    operating_rows(&mut s, r);
     event_table(&mut s, r);
     let _ = writeln!(s, "\n## Training\n");
     let _ = writeln!(

@@ -13,7 +13,7 @@
 //! legend says so, so neither hides the other.
 
 use super::plot::{BLACK3, BLUE, Dash, Figure, GREY, Item, METHOD_COLORS, Marker, ORANGE, Panel};
-use super::results::{MethodResult, Results, TrialTrace};
+use super::results::{MethodResult, OperatingSummary, Results, TrialTrace};
 
 /// Dash patterns given to the methods of a comparison, in order.
 const METHOD_DASHES: [Dash; 4] = [Dash::Solid, Dash::Dashed, Dash::Dotted, Dash::Long];
@@ -204,6 +204,32 @@ pub fn rate_figure(r: &Results) -> Figure {
 /// calibrated thresholds' points (`plots/operating.png`). FA_t on a log axis from 0.01 %;
 /// a FA_t of 0 is drawn at its left edge.
 pub fn operating_figure(r: &Results) -> Figure {
+    let methods: Vec<(String, &OperatingSummary)> = r
+        .methods
+        .iter()
+        .filter_map(|m| m.operating.as_ref().map(|o| (m.label.clone(), o)))
+        .collect();
+    operating_figure_of(
+        &robot_name(r),
+        &format!(
+            "profile {}, mean over seeds {}; FA_t over the held-out task-matched and broad \
+             contact-free runs pooled; markers: the calibrated thresholds",
+            r.profile,
+            crate::report::markdown::join_seeds(&r.seeds)
+        ),
+        "recall over the protocol's contact trials (%)",
+        &methods,
+    )
+}
+
+/// Operating curves of `methods` (label, summary): `robot` names the title, `subtitle` says
+/// where FA_t and recall come from.
+pub fn operating_figure_of(
+    robot: &str,
+    subtitle: &str,
+    y_label: &str,
+    methods: &[(String, &OperatingSummary)],
+) -> Figure {
     const LEFT: f64 = -2.0;
     let x_of = |fa: f64| (fa * 100.0).max(10f64.powf(LEFT)).log10();
     let mut items = vec![Item::HLine {
@@ -213,13 +239,10 @@ pub fn operating_figure(r: &Results) -> Figure {
         width: 1,
         dash: Dash::Dotted,
     }];
-    for (i, m) in r.methods.iter().enumerate() {
-        let Some(o) = &m.operating else {
-            continue;
-        };
+    for (i, (label, o)) in methods.iter().enumerate() {
         let color = METHOD_COLORS[i % METHOD_COLORS.len()];
         items.push(Item::Line {
-            label: Some(m.label.clone()),
+            label: Some(label.clone()),
             points: o
                 .curve
                 .iter()
@@ -231,13 +254,13 @@ pub fn operating_figure(r: &Results) -> Figure {
             marker: None,
         });
         for (name, fa, rec) in &o.calibrated {
-            let (marker, what) = if name == "task" {
-                (Marker::Triangle, "task-matched γ_T")
-            } else {
-                (Marker::Circle, "combined γ_B")
+            let (marker, what) = match name.as_str() {
+                "task" => (Marker::Triangle, "task-matched γ_T"),
+                "combined" => (Marker::Circle, "combined γ_B"),
+                other => (Marker::Circle, other),
             };
             items.push(Item::Points {
-                label: Some(format!("{}: {what}", m.label)),
+                label: Some(format!("{label}: {what}")),
                 points: vec![(x_of(*fa), rec * 100.0)],
                 color,
                 marker,
@@ -246,22 +269,13 @@ pub fn operating_figure(r: &Results) -> Figure {
     }
     Figure {
         title: vec![
-            format!(
-                "{}: recall against false-alarm time, threshold swept, per method",
-                robot_name(r)
-            ),
-            format!(
-                "profile {}, mean over seeds {}; FA_t over the held-out task-matched and broad \
-                 contact-free runs pooled; markers: the calibrated thresholds",
-                r.profile,
-                crate::report::markdown::join_seeds(&r.seeds)
-            ),
+            format!("{robot}: recall against false-alarm time, threshold swept, per method"),
+            subtitle.to_owned(),
         ],
         panels: vec![Panel {
             caption: "recall at FA_t at most x (a FA_t of 0 at the left edge)".to_owned(),
-            x_label: "false-alarm time FA_t (% of held-out contact-free time, log scale)"
-                .to_owned(),
-            y_label: "recall over the protocol's contact trials (%)".to_owned(),
+            x_label: "false-alarm time FA_t (% of contact-free time, log scale)".to_owned(),
+            y_label: y_label.to_owned(),
             x_range: (LEFT - 0.05, 50f64.log10()),
             y_range: (0.0, 105.0),
             x_log: true,

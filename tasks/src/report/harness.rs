@@ -1077,25 +1077,6 @@ fn operating_summary(
     calibrations: &[CalibrationResult],
 ) -> OperatingSummary {
     let n = per_seed.len().max(1) as f64;
-    let recall_at_budget = |b: f64| -> Vec<f64> {
-        per_seed
-            .iter()
-            .map(|s| recall_at(&s.operating, b))
-            .collect()
-    };
-    let recall_at_budgets = REPORTED_BUDGETS
-        .iter()
-        .map(|&b| {
-            let r = recall_at_budget(b);
-            let lo = r.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = r.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            (b, r.iter().sum::<f64>() / n, lo.min(hi), hi.max(lo))
-        })
-        .collect();
-    let curve = operating_grid()
-        .into_iter()
-        .map(|b| (b, recall_at_budget(b).iter().sum::<f64>() / n))
-        .collect();
     let calibrated = ["task", "combined"]
         .into_iter()
         .enumerate()
@@ -1105,11 +1086,39 @@ fn operating_summary(
             Some((name.to_owned(), fa, cal.recall.recall))
         })
         .collect();
+    let curves: Vec<Vec<OperatingPoint>> = per_seed.iter().map(|s| s.operating.clone()).collect();
+    let free_secs = per_seed.iter().map(|s| s.free_secs).sum::<f64>() / n;
+    pool_operating(&curves, calibrated, free_secs)
+}
+
+/// Operating curves of several seeds pooled: the mean (lowest, highest) recall at each
+/// reported budget, the mean curve on the plot's FA_t grid, and the given calibrated points
+/// and contact-free time per seed.
+pub fn pool_operating(
+    curves: &[Vec<OperatingPoint>],
+    calibrated: Vec<(String, f64, f64)>,
+    free_secs: f64,
+) -> OperatingSummary {
+    let n = curves.len().max(1) as f64;
+    let at = |b: f64| -> Vec<f64> { curves.iter().map(|c| recall_at(c, b)).collect() };
+    let recall_at_budgets = REPORTED_BUDGETS
+        .iter()
+        .map(|&b| {
+            let r = at(b);
+            let lo = r.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = r.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            (b, r.iter().sum::<f64>() / n, lo.min(hi), hi.max(lo))
+        })
+        .collect();
+    let curve = operating_grid()
+        .into_iter()
+        .map(|b| (b, at(b).iter().sum::<f64>() / n))
+        .collect();
     OperatingSummary {
         recall_at: recall_at_budgets,
         curve,
         calibrated,
-        free_secs: per_seed.iter().map(|s| s.free_secs).sum::<f64>() / n,
+        free_secs,
     }
 }
 

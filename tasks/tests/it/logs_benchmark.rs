@@ -120,9 +120,11 @@ fn benchmark_runs_on_imported_logs_from_a_user_manifest() {
     // The event definition is stated, and every event has its row.
     assert!(
         report.contains("Labels: every label stretch counted as an event")
-            && report.contains("## Per event"),
+            && report.contains("## Per event")
+            && report.contains("## Recall at equal false-alarm time"),
         "{report}"
     );
+    assert!(out.join("plots/operating.png").is_file());
     // Every contact log of the quick protocol pushes one stack once: one event each.
     let mut events = 0;
     for c in &contact_files {
