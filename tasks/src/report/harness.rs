@@ -14,6 +14,7 @@ use std::time::Instant;
 use anyhow::Context as _;
 use copre_detector::calibrate::{CalibrationRule, ConfirmRule, ScoreSeries, calibrate_threshold};
 use copre_detector::dataset::RunData;
+use copre_detector::fa_prediction::{PredictionConfig, predict_false_alarms};
 use copre_detector::method::{Method, MethodConfig, train_method};
 use copre_detector::metrics::{
     EvalWindow, TrialOutcome, detection_in_window, detection_rates, f90,
@@ -34,7 +35,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::report::results::{
     CalibrationResult, Curve, GammaRecord, GroundTruthResult, MethodResult, OperatingSummary,
-    PayloadResult, Summary, TrainInfo, TrialTrace,
+    PayloadResult, PredictedFa, Summary, TrainInfo, TrialTrace,
 };
 
 /// Bootstrap resamples of every recall CI.
@@ -796,6 +797,8 @@ pub struct SeedEval {
     pub calibrated_fa_t: [f64; 2],
     /// The pooled held-out contact-free time, s.
     pub free_secs: f64,
+    /// Predicted FA_t and its interval per calibration (`task`, `combined`), means over splits.
+    pub predicted: [(f64, f64, f64); 2],
 }
 
 /// The payload masses of the data's payload-change runs, kg, ascending.
@@ -917,12 +920,24 @@ pub fn evaluate_seed(
         .collect();
     let free_curve = FalseAlarmCurve::new(&free, confirm);
     let operating = operating_curve(&peaks, &free_curve);
+    let mut predicted = [(0.0, 0.0, 0.0); 2];
     for split in &ds.splits {
         let g_t =
             calibrate_threshold(&[set(&split.cal_task)], rule, confirm).max(f64::MIN_POSITIVE);
         let g_br =
             calibrate_threshold(&[set(&split.cal_broad)], rule, confirm).max(f64::MIN_POSITIVE);
         let g_b = g_t.max(g_br);
+        let (task_set, broad_set) = (set(&split.cal_task), set(&split.cal_broad));
+        for (c, sets) in [vec![task_set.clone()], vec![task_set, broad_set]]
+            .into_iter()
+            .enumerate()
+        {
+            let p = predict_false_alarms(&sets, rule, confirm, PredictionConfig::default());
+            let share = 1.0 / ds.splits.len().max(1) as f64;
+            predicted[c].0 += share * p.fa_t;
+            predicted[c].1 += share * p.fa_t_interval.0;
+            predicted[c].2 += share * p.fa_t_interval.1;
+        }
         gammas.push(GammaRecord {
             seed,
             fold: split.fold,
@@ -1061,6 +1076,33 @@ pub fn evaluate_seed(
         operating,
         calibrated_fa_t: [pooled(0), pooled(1)],
         free_secs: free_curve.monitored_secs(),
+        predicted,
+    }
+}
+
+/// Calibration `c`'s predicted FA_t against the held-out runs' measured FA_t, over the seeds:
+/// γ_T against the held-out task-matched runs, γ_B against all held-out runs pooled.
+fn predicted_fa(per_seed: &[SeedEval], c: usize) -> PredictedFa {
+    let n = per_seed.len().max(1) as f64;
+    let measured = |s: &SeedEval| {
+        if c == 0 {
+            s.fa_t[0].0
+        } else {
+            s.calibrated_fa_t[1]
+        }
+    };
+    PredictedFa {
+        fa_t: per_seed.iter().map(|s| s.predicted[c].0).sum::<f64>() / n,
+        interval: (
+            per_seed.iter().map(|s| s.predicted[c].1).sum::<f64>() / n,
+            per_seed.iter().map(|s| s.predicted[c].2).sum::<f64>() / n,
+        ),
+        measured: per_seed.iter().map(measured).sum::<f64>() / n,
+        seeds_inside: per_seed
+            .iter()
+            .filter(|s| (s.predicted[c].1..=s.predicted[c].2).contains(&measured(s)))
+            .count(),
+        seeds: per_seed.len(),
     }
 }
 
@@ -1199,6 +1241,7 @@ pub fn summarise(
             fa_t_task: per_seed.iter().map(|s| s.fa_t[c].0).sum::<f64>() / n,
             fa_t_broad: per_seed.iter().map(|s| s.fa_t[c].1).sum::<f64>() / n,
             ground_truth,
+            predicted: Some(predicted_fa(per_seed, c)),
         });
         // Curves per level over the plot-speed trials.
         let mut levels: Vec<f64> = evals.iter().map(|e| e.outcome.level).collect();

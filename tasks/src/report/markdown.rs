@@ -125,6 +125,53 @@ pub fn fa_t_explanation(r: &Results) -> String {
     s
 }
 
+/// What each calibration predicted for new contact-free data against what the held-out runs
+/// measured.
+fn prediction_table(s: &mut String, r: &Results) {
+    let rows: Vec<_> = r
+        .methods
+        .iter()
+        .flat_map(|m| {
+            m.calibrations
+                .iter()
+                .filter_map(move |c| c.predicted.as_ref().map(|p| (m, c, p)))
+        })
+        .collect();
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "## Predicted against measured false-alarm time\n");
+    let _ = writeln!(
+        s,
+        "What each threshold's calibration predicted for new contact-free data (`copre \
+         calibrate`'s out-of-bag bootstrap over 10 s segments of its calibration runs, 200 \
+         resamples; γ_B resamples the task-matched and broad sets together), against the \
+         held-out runs: γ_T against the held-out task-matched runs, γ_B against all held-out runs \
+         pooled. Means over seeds (and folds); `inside`: seeds whose measured FA_t lies in their \
+         own interval. The prediction cannot foresee a change between calibration and use.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| method | calibration | predicted FA_t (%) | 95 % interval (%) | measured held-out FA_t (%) | inside |\n\
+         |---|---|---:|---:|---:|---:|"
+    );
+    for (m, c, p) in rows {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {}–{} | {} | {}/{} |",
+            m.label,
+            c.name,
+            pct2(p.fa_t),
+            pct2(p.interval.0),
+            pct2(p.interval.1),
+            pct2(p.measured),
+            p.seeds_inside,
+            p.seeds
+        );
+    }
+    let _ = writeln!(s);
+}
+
 /// Recall at equal false-alarm time: each method's operating curve read at the reported
 /// budgets, beside its calibrated thresholds' points.
 fn operating_table(s: &mut String, r: &Results) {
@@ -305,6 +352,7 @@ pub fn render(r: &Results) -> String {
     let _ = writeln!(s);
     let _ = writeln!(s, "{}", fa_t_explanation(r));
     operating_table(&mut s, r);
+    prediction_table(&mut s, r);
 
     let _ = writeln!(s, "## Beyond the paper: simulator ground truth\n");
     let _ = writeln!(

@@ -147,6 +147,7 @@ pub(crate) mod tests {
             fa_t_task: 0.0,
             fa_t_broad: 0.01,
             ground_truth: GroundTruthResult::default(),
+            predicted: None,
         };
         MethodResult {
             name: name.to_owned(),

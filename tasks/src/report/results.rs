@@ -222,6 +222,28 @@ pub struct CalibrationResult {
     pub fa_t_broad: f64,
     /// The ground-truth measurements.
     pub ground_truth: GroundTruthResult,
+    /// What the calibration predicted for new contact-free data, against what the held-out
+    /// runs measured (absent in older results).
+    #[serde(default)]
+    pub predicted: Option<PredictedFa>,
+}
+
+/// A calibration's predicted FA_t (`copre calibrate`'s out-of-bag bootstrap over its runs'
+/// segments) against the held-out runs' measured FA_t: task-matched γ_T against the held-out
+/// task-matched runs, combined γ_B (both calibration sets resampled) against the held-out
+/// task-matched and broad runs pooled.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct PredictedFa {
+    /// Predicted FA_t, mean over seeds (and folds), a fraction.
+    pub fa_t: f64,
+    /// The 95 % interval's ends, means over seeds (and folds).
+    pub interval: (f64, f64),
+    /// Measured held-out FA_t, mean over seeds.
+    pub measured: f64,
+    /// Seeds whose measured FA_t lies inside their own interval.
+    pub seeds_inside: usize,
+    /// Seeds.
+    pub seeds: usize,
 }
 
 /// Normalised-score curves around t_ref for one level and calibration.

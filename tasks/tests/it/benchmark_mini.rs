@@ -96,6 +96,8 @@ fn check_report(out: &Path) -> Value {
         "### Calibration: task-matched (γ_T)",
         "### Calibration: combined (γ_B)",
         "## Operating characteristics",
+        "## Predicted against measured false-alarm time",
+        "## Recall at equal false-alarm time",
         "## Beyond the paper: simulator ground truth",
         "## Thresholds",
         "## Plots",
@@ -160,6 +162,21 @@ fn check_report(out: &Path) -> Value {
             );
             assert_eq!(cells[5], format!("{ratio:.3}"));
             assert!(f(&r["lo"]) <= f(&r["recall"]) && f(&r["recall"]) <= f(&r["hi"]));
+            // The prediction row matches results.json, and γ_T's measured FA_t is the
+            // held-out task-matched one of the table above.
+            let p = &c["predicted"];
+            let pred = row(
+                section(&report, "## Predicted against measured false-alarm time"),
+                &[label, name],
+            );
+            assert_eq!(pred[0], pct2(f(&p["fa_t"])), "{label} {name} predicted");
+            assert_eq!(pred[2], pct2(f(&p["measured"])), "{label} {name} measured");
+            if name == "task" {
+                assert_eq!(
+                    pred[2], cells[3],
+                    "{label}: γ_T measured is the held-out task FA_t"
+                );
+            }
             // Detection rates, by the level columns of the table's header.
             let heading = if name == "task" {
                 "### Calibration: task-matched (γ_T)"
