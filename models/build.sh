@@ -2,8 +2,9 @@
 # Rebuilds the shipped detector models from scratch with the project's own pipeline: simulate,
 # record, train, calibrate. Every step is seeded. models/arx-copre/ and models/g1-copre/ are the
 # CoPRE models; models/arx-next/ and models/arx-dynamics/ the baselines the demos compare against.
-# On this project's 2-core machine the whole run takes about 30 minutes (the ARX CoPRE training
-# about 14 of them unloaded, 27 under load; NEXT about 3).
+# On this project's 2-core machine the ARX CoPRE training takes about 14 minutes unloaded (27
+# under load) and NEXT's, on the same 165 000 windows, about 2.5 minutes per epoch on two
+# threads: an hour or more in all (measured: see the session notes of issue 17).
 #
 #   models/build.sh [WORK_DIR] [ROBOTS]   (default WORK_DIR: target/model-build; ROBOTS: "arx g1",
 #                                          or one of them to rebuild only that robot's models)
@@ -51,14 +52,11 @@ for s in $(seq 1 160); do
 done
 $copre train --data "$arx/protocol" "$arx/free-train" --out "$arx/model" --seed 7
 $copre calibrate --model "$arx/model" --data "$arx"/protocol/calibration_task_*.mcap "$arx/free-cal"
-# The baselines, calibrated on the same runs. The dynamics baseline fits on the same data; NEXT
-# sees the protocol only (11 446 windows) for 5 epochs instead of the 124 000 windows of the
-# demos' data: its LSTM trained at about 150 windows/s on two cores when these models were built.
-# The engine now trains about 730 windows/s there (`copre bench detector --method next`), so the
-# equal training issue 17 asks for is within reach; the shipped models are not rebuilt yet.
+# The baselines, trained on the same recordings as CoPRE under the same rule (up to 60 epochs,
+# stopping after 10 without validation improvement) and calibrated on the same runs.
 $copre train --method dynamics --data "$arx/protocol" "$arx/free-train" --out "$arx/dynamics"
 $copre calibrate --model "$arx/dynamics" --data "$arx"/protocol/calibration_task_*.mcap "$arx/free-cal"
-$copre train --method next --data "$arx/protocol" --out "$arx/next" --seed 7 --epochs 5
+$copre train --method next --data "$arx/protocol" "$arx/free-train" --out "$arx/next" --seed 7
 $copre calibrate --model "$arx/next" --data "$arx"/protocol/calibration_task_*.mcap "$arx/free-cal"
 
 for b in dynamics next; do
