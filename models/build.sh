@@ -3,8 +3,8 @@
 # record, train, calibrate. Every step is seeded. models/arx-copre/ and models/g1-copre/ are the
 # CoPRE models; models/arx-next/ and models/arx-dynamics/ the baselines the demos compare against.
 # On this project's 2-core machine the ARX CoPRE training takes about 14 minutes unloaded (27
-# under load) and NEXT's, on the same 165 000 windows, about 2.5 minutes per epoch on two
-# threads: an hour or more in all (measured: see the session notes of issue 17).
+# under load) and NEXT's, on the same 163 000 windows, about 2.5 minutes per epoch on two
+# threads (from 31 s per epoch of the protocol's 33 400 windows): an hour or more in all.
 #
 #   models/build.sh [WORK_DIR] [ROBOTS]   (default WORK_DIR: target/model-build; ROBOTS: "arx g1",
 #                                          or one of them to rebuild only that robot's models)
