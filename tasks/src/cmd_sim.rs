@@ -281,30 +281,30 @@ fn stats_cmd(dir: &Path) -> anyhow::Result<ExitCode> {
         s.robot, s.contact_free_samples
     );
     println!(
-        "{:<28} {:>10} {:>10} {:>10}",
-        "joint", "mean_nm", "sd_task_nm", "sd_all_nm"
+        "{:<28} {:>24} {:>22} {:>19}",
+        "joint", "mean, task-matched (N·m)", "sd, task-matched (N·m)", "sd, all runs (N·m)"
     );
     for (j, name) in s.joint_names.iter().enumerate() {
         println!(
-            "{:<28} {:>10.4} {:>10.4} {:>10.4}",
+            "{:<28} {:>24.4} {:>22.4} {:>19.4}",
             name, s.mean_task_nm[j], s.sigma_task_nm[j], s.sigma_all_nm[j]
         );
     }
     println!(
-        "{:<12} {:>7} {:>7} {:>8} {:<28} {:>10} {:>11} {:>7} {:>10}",
+        "{:<12} {:>15} {:>7} {:>9} {:<20} {:>9} {:>12} {:>11} {:>19}",
         "stack",
-        "f_ref_n",
+        "resistance (N)",
         "trials",
-        "push_n",
+        "push (N)",
         "most affected joint",
-        "change_nm",
-        "expected_nm",
-        "ratio",
-        "ratio_task"
+        "Δτ (N·m)",
+        "|Jᵀf| (N·m)",
+        "Δτ / sd all",
+        "Δτ / sd task-matched"
     );
     for st in &s.stacks {
         println!(
-            "{:<12} {:>7.1} {:>7} {:>8.3} {:<28} {:>10.4} {:>11.4} {:>7.2} {:>10.2}",
+            "{:<12} {:>15.1} {:>7} {:>9.3} {:<20} {:>9.4} {:>12.4} {:>11.2} {:>19.2}",
             st.stack,
             st.f_ref_n,
             st.trials,
@@ -317,9 +317,11 @@ fn stats_cmd(dir: &Path) -> anyhow::Result<ExitCode> {
         );
     }
     println!(
-        "ratio = mean |Δτ| over the steady push (vs the same-speed task-matched twin) on the most \
-         affected joint / its residual sd over all contact-free runs (ratio_task: over the \
-         task-matched runs only); expected = |Jᵀ f| from the engine's force"
+        "resistance: the stack's reference sliding resistance; push: the engine's mean pushing \
+         force; Δτ: the mean torque change over the steady push against the same-speed \
+         task-matched twin, on the most affected joint; |Jᵀf|: the change the engine's force \
+         explains there; Δτ / sd: Δτ over that joint's contact-free residual sd (around the \
+         nominal model) over all contact-free runs, and over the task-matched runs only"
     );
     Ok(ExitCode::SUCCESS)
 }

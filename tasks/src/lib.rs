@@ -29,6 +29,32 @@ pub fn usage(e: impl Into<anyhow::Error>) -> anyhow::Error {
 /// The exit code after an interrupt (128 + SIGINT, as shells report it).
 pub const INTERRUPTED_EXIT_CODE: i32 = 130;
 
+/// The exit code when standard output closed under us (`copre log info F | head`): 128 + 13
+/// (SIGPIPE), what a shell reports for a process that a closed pipe ended.
+pub const BROKEN_PIPE_EXIT_CODE: i32 = 141;
+
+/// Ends the process quietly when standard output is a closed pipe. Rust ignores SIGPIPE, so the
+/// print that finds the reader gone panics ("failed printing to stdout: Broken pipe") with a
+/// backtrace; this hook turns exactly that panic into a silent exit with
+/// [`BROKEN_PIPE_EXIT_CODE`], after removing unfinished files as Ctrl-C does. Every other panic
+/// reaches the default hook unchanged.
+pub fn quiet_on_broken_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or_default();
+        if msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe") {
+            copre_robot::staging::remove_staged();
+            std::process::exit(BROKEN_PIPE_EXIT_CODE);
+        }
+        default(info);
+    }));
+}
+
 /// Installs the binaries' interrupt handler: on Ctrl-C (SIGINT), SIGTERM or SIGHUP it removes
 /// the unfinished recordings and model folders this process is writing
 /// ([`copre_robot::staging::remove_staged`]) and exits with [`INTERRUPTED_EXIT_CODE`].

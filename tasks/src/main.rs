@@ -89,6 +89,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 fn main() -> ExitCode {
     let cli = copre_tasks::parse_args();
     copre_tasks::install_interrupt_handler();
+    copre_tasks::quiet_on_broken_pipe();
     copre_tasks::exit_code(run(cli))
 }
 

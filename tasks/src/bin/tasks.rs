@@ -30,6 +30,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli: Cli = copre_tasks::parse_args();
     copre_tasks::install_interrupt_handler();
+    copre_tasks::quiet_on_broken_pipe();
     copre_tasks::exit_code(match cli.command {
         Command::Place(a) => app::place(a),
         Command::InsertBook(a) => app::insert_book(a),

@@ -236,3 +236,49 @@ fn a_contact_trial_is_refused_as_training_and_calibration_data() {
     );
     assert_eq!(std::fs::read(copy.join("config.json")).unwrap(), before);
 }
+
+/// Regression: `copre … | head` panicked with a backtrace when the reader closed the pipe
+/// ("failed printing to stdout: Broken pipe"). It now exits quietly with 141 (128 + SIGPIPE).
+#[test]
+fn a_closed_stdout_pipe_ends_the_command_quietly() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let runs: [(&str, &[&str]); 2] = [
+        (
+            env!("CARGO_BIN_EXE_copre"),
+            &["model", "check", "robot/models/arx_l5.urdf"],
+        ),
+        (
+            env!("CARGO_BIN_EXE_tasks"),
+            &[
+                "place",
+                "--scene",
+                "free",
+                "--detector",
+                "none",
+                "--seed",
+                "1",
+            ],
+        ),
+    ];
+    for (bin, args) in runs {
+        // A pipe whose reading end is closed before the child starts: its first print fails.
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let child = std::process::Command::new(bin)
+            .args(args)
+            .current_dir(&root)
+            .stdout(writer)
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{bin}: {err}");
+        assert_eq!(
+            out.status.code(),
+            Some(141),
+            "{bin} {args:?}: {:?} {err}",
+            out.status
+        );
+    }
+}
