@@ -48,14 +48,20 @@ fn out_of_range(e: &Error) -> Option<(&str, &str)> {
     }
 }
 
-/// The four shipped models were written before `weights_sha256` existed: they must keep loading
-/// (the field is optional on read), and a save writes the checksum that a load then verifies.
+/// Three shipped models were written before `weights_sha256` existed: they must keep loading
+/// (the field is optional on read); the NEXT model, rebuilt since, carries it and a load
+/// verifies it. A save writes the checksum that a load then verifies.
 #[test]
-fn shipped_models_load_without_a_checksum_and_save_one() {
+fn shipped_models_load_with_or_without_a_checksum_and_save_one() {
     let tmp = tempfile::tempdir().unwrap();
-    for name in ["arx-copre", "arx-dynamics", "arx-next", "g1-copre"] {
+    for (name, has_checksum) in [
+        ("arx-copre", false),
+        ("arx-dynamics", false),
+        ("arx-next", true),
+        ("g1-copre", false),
+    ] {
         let text = std::fs::read_to_string(shipped(name).join(CONFIG_FILE)).unwrap();
-        assert!(!text.contains("weights_sha256"), "{name}");
+        assert_eq!(text.contains("weights_sha256"), has_checksum, "{name}");
         let a = ModelArtifact::load(&shipped(name)).unwrap();
         let digest = a.config.weights_sha256.clone().unwrap();
         assert_eq!(digest.len(), 64, "{name}");
