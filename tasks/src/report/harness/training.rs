@@ -8,6 +8,7 @@ use anyhow::Context as _;
 use copre_detector::ModelArtifact;
 use copre_detector::dataset::RunData;
 use copre_detector::method::{Method, MethodConfig, train_method};
+use copre_detector::nn::window_model::SHARD_WINDOWS;
 use copre_robot::Chain;
 
 use crate::report::results::TrainInfo;
@@ -199,10 +200,14 @@ fn training_jobs(variants: &[Variant], seeds: &[u64]) -> Vec<TrainJob> {
     jobs
 }
 
-/// Trains every model the variants need, as concurrent jobs: one per core (each with
-/// `cores / jobs` threads), taking the longest first. Training is bitwise independent of the
-/// thread count, so the models are those of training one after the other; on two cores two
-/// one-thread jobs train about 1.4× as many windows per second as one two-thread job.
+/// Trains every model the variants need, longest first, as concurrent jobs when the machine has
+/// more cores than one job can use. A batch of 256 windows is 8 shards of
+/// [`SHARD_WINDOWS`], so a job uses at most 8 threads; each job gets
+/// `min(cores, 8)` and `cores / that` jobs run at once. On two cores that is one job at a time
+/// on both: the engine trains 1.76× (NEXT) to 1.92× (CoPRE) faster on two threads than on one
+/// (`copre bench detector`), and two one-thread jobs measured slower end to end (the quick ARX
+/// benchmark 28.9 s against 23.4 s, unloaded). Training is bitwise independent of the thread
+/// count, so the models are the same either way.
 ///
 /// # Errors
 /// The first training error, in job order.
@@ -214,8 +219,9 @@ pub fn train_all(
 ) -> anyhow::Result<BTreeMap<(String, u64), Trained>> {
     let jobs = training_jobs(variants, seeds);
     let cores = crate::cmd_benchmark::default_jobs();
-    let workers = cores.min(jobs.len()).max(1);
-    let slot_threads = (cores / workers).max(1);
+    let per_job = cores.clamp(1, MethodConfig::default().train.batch_size / SHARD_WINDOWS);
+    let workers = (cores / per_job).clamp(1, jobs.len().max(1));
+    let slot_threads = per_job;
     let bars = indicatif::MultiProgress::new();
     let next = std::sync::atomic::AtomicUsize::new(0);
     let failed = std::sync::atomic::AtomicBool::new(false);
