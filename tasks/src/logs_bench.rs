@@ -693,26 +693,14 @@ fn operating_rows(s: &mut String, r: &LogResults) {
         operating_free_words(r),
         first.free_secs
     );
-    let mut head = "| method |".to_owned();
-    let mut rule = "|---|".to_owned();
-    for (b, ..) in &first.recall_at {
-        let _ = write!(head, " event recall (%) at FA_t ≤ {} % |", b * 100.0);
-        rule.push_str("---:|");
-    }
-    let _ = writeln!(s, "{head} calibrated γ: FA_t, recall |\n{rule}---:|");
-    for (m, o) in &rows {
-        let mut row = format!("| {} |", m.label);
-        for (_, mean, lo, hi) in &o.recall_at {
-            let _ = write!(row, " {} ({}–{}) |", pct1(*mean), pct1(*lo), pct1(*hi));
-        }
-        match o.calibrated.first() {
-            Some((_, fa, rec)) => {
-                let _ = write!(row, " {} %, {} % |", pct2(*fa), pct1(*rec));
-            }
-            None => row.push_str(" – |"),
-        }
-        let _ = writeln!(s, "{row}");
-    }
+    let rows: Vec<(&str, &crate::report::results::OperatingSummary)> =
+        rows.iter().map(|(m, o)| (m.label.as_str(), *o)).collect();
+    crate::report::markdown::operating_rows(
+        s,
+        &rows,
+        "event recall",
+        &[("calibrated", "calibrated γ: FA_t, recall")],
+    );
 }
 
 /// One row per labelled event, one column per method: the median latency over the seeds that

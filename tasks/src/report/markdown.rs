@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-use super::results::{MethodResult, Results, Summary};
+use super::results::{MethodResult, OperatingSummary, Results, Summary};
 
 /// A fraction as a percentage with one decimal.
 pub fn pct1(x: f64) -> String {
@@ -172,6 +172,46 @@ fn prediction_table(s: &mut String, r: &Results) {
     let _ = writeln!(s);
 }
 
+/// The rows of a recall-at-equal-FA_t table: per method (label, summary) its `what` (recall or
+/// event recall) at each reported budget, mean (lowest–highest) over seeds, then for each
+/// (calibration name, column title) of `calibrated` that calibration's point (FA_t, recall).
+pub fn operating_rows(
+    s: &mut String,
+    rows: &[(&str, &OperatingSummary)],
+    what: &str,
+    calibrated: &[(&str, &str)],
+) {
+    let Some((_, first)) = rows.first() else {
+        return;
+    };
+    let mut head = "| method |".to_owned();
+    let mut rule = "|---|".to_owned();
+    for (b, ..) in &first.recall_at {
+        let _ = write!(head, " {what} (%) at FA_t ≤ {} % |", b * 100.0);
+        rule.push_str("---:|");
+    }
+    for (_, title) in calibrated {
+        let _ = write!(head, " {title} |");
+        rule.push_str("---:|");
+    }
+    let _ = writeln!(s, "{head}\n{rule}");
+    for (label, o) in rows {
+        let mut row = format!("| {label} |");
+        for (_, mean, lo, hi) in &o.recall_at {
+            let _ = write!(row, " {} ({}–{}) |", pct1(*mean), pct1(*lo), pct1(*hi));
+        }
+        for (name, _) in calibrated {
+            match o.calibrated.iter().find(|(n, ..)| n == name) {
+                Some((_, fa, rec)) => {
+                    let _ = write!(row, " {} %, {} % |", pct2(*fa), pct1(*rec));
+                }
+                None => row.push_str(" – |"),
+            }
+        }
+        let _ = writeln!(s, "{row}");
+    }
+}
+
 /// Recall at equal false-alarm time: each method's operating curve read at the reported
 /// budgets, beside its calibrated thresholds' points.
 fn operating_table(s: &mut String, r: &Results) {
@@ -193,30 +233,17 @@ fn operating_table(s: &mut String, r: &Results) {
          last columns place the calibrated thresholds on the same axes.\n",
         first.free_secs
     );
-    let mut head = "| method |".to_owned();
-    let mut rule = "|---|".to_owned();
-    for (b, ..) in &first.recall_at {
-        let _ = write!(head, " recall (%) at FA_t ≤ {} % |", b * 100.0);
-        rule.push_str("---:|");
-    }
-    head.push_str(" γ_T: FA_t, recall | γ_B: FA_t, recall |");
-    rule.push_str("---:|---:|");
-    let _ = writeln!(s, "{head}\n{rule}");
-    for (m, o) in &rows {
-        let mut row = format!("| {} |", m.label);
-        for (_, mean, lo, hi) in &o.recall_at {
-            let _ = write!(row, " {} ({}–{}) |", pct1(*mean), pct1(*lo), pct1(*hi));
-        }
-        for name in ["task", "combined"] {
-            match o.calibrated.iter().find(|(n, ..)| n == name) {
-                Some((_, fa, rec)) => {
-                    let _ = write!(row, " {} %, {} % |", pct2(*fa), pct1(*rec));
-                }
-                None => row.push_str(" – |"),
-            }
-        }
-        let _ = writeln!(s, "{row}");
-    }
+    let rows: Vec<(&str, &OperatingSummary)> =
+        rows.iter().map(|(m, o)| (m.label.as_str(), *o)).collect();
+    operating_rows(
+        s,
+        &rows,
+        "recall",
+        &[
+            ("task", "γ_T: FA_t, recall"),
+            ("combined", "γ_B: FA_t, recall"),
+        ],
+    );
     let _ = writeln!(s);
 }
 
