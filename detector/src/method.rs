@@ -223,16 +223,18 @@ impl MethodConfig {
             ..d
         }
     }
-}
 
-impl MethodConfig {
     /// These settings with L, H, K and NEXT's history of `w`; `horizon` overrides H.
     pub fn with_windows(mut self, w: &WindowSamples, horizon: Option<usize>) -> Self {
         self.train.history = w.history;
         self.train.horizon = horizon.unwrap_or(w.horizon);
         self.next.history = Some(w.next_history);
         self.confirm.k = w.confirm;
-        self.windows_source = Some(format!("{}: {}", w.source, w.describe()));
+        let used = WindowSamples {
+            horizon: self.train.horizon,
+            ..*w
+        };
+        self.windows_source = Some(format!("{}: {}", w.source, used.describe()));
         self
     }
 }

@@ -334,15 +334,9 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
         ..MethodConfig::default()
     }
     .with_windows(&windows, a.horizon);
-    println!(
-        "windows: {} ({})",
-        windows.source,
-        copre_detector::rate::WindowSamples {
-            horizon: cfg.train.horizon,
-            ..windows
-        }
-        .describe()
-    );
+    if let Some(source) = &cfg.windows_source {
+        println!("windows: {source}");
+    }
     let started = std::time::Instant::now();
     let epochs = trains_by_epochs(method);
     let bar = if epochs {
