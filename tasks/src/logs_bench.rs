@@ -675,10 +675,10 @@ fn operating_free_words(r: &LogResults) -> &'static str {
 
 /// Recall at equal false-alarm time, one row per method.
 fn operating_rows(s: &mut String, r: &LogResults) {
-    let rows: Vec<_> = r
+    let rows: Vec<(&str, &crate::report::results::OperatingSummary)> = r
         .methods
         .iter()
-        .filter_map(|m| m.operating.as_ref().map(|o| (m, o)))
+        .filter_map(|m| m.operating.as_ref().map(|o| (m.label.as_str(), o)))
         .collect();
     let Some((_, first)) = rows.first() else {
         return;
@@ -693,8 +693,6 @@ fn operating_rows(s: &mut String, r: &LogResults) {
         operating_free_words(r),
         first.free_secs
     );
-    let rows: Vec<(&str, &crate::report::results::OperatingSummary)> =
-        rows.iter().map(|(m, o)| (m.label.as_str(), *o)).collect();
     crate::report::markdown::operating_rows(
         s,
         &rows,

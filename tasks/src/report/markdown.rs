@@ -215,10 +215,10 @@ pub fn operating_rows(
 /// Recall at equal false-alarm time: each method's operating curve read at the reported
 /// budgets, beside its calibrated thresholds' points.
 fn operating_table(s: &mut String, r: &Results) {
-    let rows: Vec<_> = r
+    let rows: Vec<(&str, &OperatingSummary)> = r
         .methods
         .iter()
-        .filter_map(|m| m.operating.as_ref().map(|o| (m, o)))
+        .filter_map(|m| m.operating.as_ref().map(|o| (m.label.as_str(), o)))
         .collect();
     let Some((_, first)) = rows.first() else {
         return;
@@ -233,8 +233,6 @@ fn operating_table(s: &mut String, r: &Results) {
          last columns place the calibrated thresholds on the same axes.\n",
         first.free_secs
     );
-    let rows: Vec<(&str, &OperatingSummary)> =
-        rows.iter().map(|(m, o)| (m.label.as_str(), *o)).collect();
     operating_rows(
         s,
         &rows,
