@@ -32,7 +32,7 @@ use crate::method::{Fitted, Method};
 use crate::method_predictor::{Architecture, MethodPredictor};
 use crate::nn::safetensors_io::write_file_atomically;
 use crate::predictor::TorquePredictor;
-use crate::score::{Aggregation, Damping, ResidualStats};
+use crate::score::{Aggregation, Damping, JointSpace, ResidualStats, weighted_force};
 use crate::stream::score_run;
 use crate::temporal::{TemporalEvidence, TemporalFilter};
 use crate::train::{TrainOutcome, TrainingSummary};
@@ -373,6 +373,80 @@ impl ModelArtifact {
                 .map(|st| st.iter().map(|(t, f)| (*t, &f[..]))),
         )?;
         Ok(self.config.temporal.insert(evidence))
+    }
+
+    /// Scores the model's residuals by `aggregation` from now on, and clears γ. The whitened
+    /// and the combined score first fit what they need on the contact-free `runs` (the
+    /// training runs, as b and σ): the covariance of the bias-corrected residuals and, for the
+    /// combined score, the 99th percentiles ([`crate::score::COMBINED_PERCENTILE`]) of the
+    /// weighted fit's ‖f̂‖ and of the whitened norm, by which each is divided.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] with a temporal filter on an aggregation without f̂, or on the
+    /// joint-space scores (the filters smooth f̂ alone); as [`crate::evaluate_run`]; and
+    /// [`Error::Data`] if the runs give no residuals.
+    pub fn set_aggregation(
+        &mut self,
+        chain: &Chain,
+        aggregation: Aggregation,
+        runs: &[&RunData],
+    ) -> Result<()> {
+        let filtered = self
+            .config
+            .temporal
+            .as_ref()
+            .is_some_and(|t| t.filter != TemporalFilter::Instantaneous);
+        if filtered && (aggregation.needs_joint_space() || !aggregation.has_force()) {
+            return Err(Error::InvalidConfig {
+                field: "aggregation",
+                message: format!(
+                    "the model's temporal filter smooths the end-effector force; the {} cannot \
+                     be filtered",
+                    aggregation.name()
+                ),
+            });
+        }
+        self.config.calibration = None;
+        if aggregation.needs_joint_space() {
+            self.fit_joint_space(chain, runs)?;
+        }
+        self.config.aggregation = aggregation;
+        Ok(())
+    }
+
+    /// Fits [`JointSpace`] on the runs' residuals (see [`ModelArtifact::set_aggregation`]).
+    fn fit_joint_space(&mut self, chain: &Chain, runs: &[&RunData]) -> Result<()> {
+        let stats = &self.config.residual;
+        let mut rows = Vec::new();
+        let mut forces = Vec::new();
+        for run in runs {
+            self.check_joints(&run.path, &run.meta.joint_names)?;
+            for (i, r) in crate::stream::run_residuals(self, chain, &run.samples)? {
+                let j = chain.jacobian_translational(&run.samples[i].state.q_rad);
+                forces.push(weighted_force(&j, &r, &stats.sigma_nm, self.config.damping).norm());
+                rows.push(r);
+            }
+        }
+        let no_rows = || Error::Data {
+            path: runs.first().map(|r| r.path.clone()).unwrap_or_default(),
+            message: "no contact-free residuals to fit the joint-space score on (are the runs \
+                      longer than L + H samples?)"
+                .to_owned(),
+        };
+        let js = JointSpace::from_residuals(&rows).ok_or_else(no_rows)?;
+        let mut whitened: Vec<f64> = rows.iter().map(|r| js.whitened_norm(r)).collect();
+        let p = crate::score::COMBINED_PERCENTILE;
+        let scale = |v: &mut [f64]| {
+            crate::temporal::percentile(v, p)
+                .filter(|s| s.is_finite())
+                .map(|s| s.max(f64::MIN_POSITIVE))
+        };
+        let (Some(force_scale), Some(whitened_scale)) = (scale(&mut forces), scale(&mut whitened))
+        else {
+            return Err(no_rows());
+        };
+        self.config.residual.joint_space = Some(js.with_scales(force_scale, whitened_scale));
+        Ok(())
     }
 
     /// Calibrates γ on contact-free runs grouped in motion sets `(name, runs)` under `rule`
@@ -780,6 +854,30 @@ fn check_config(path: &Path, c: &ArtifactConfig) -> Result<()> {
     check_finite(path, "normalizer.u_mean", &c.normalizer.u_mean)?;
     check_scales(path, "residual.sigma_nm", &c.residual.sigma_nm)?;
     check_finite(path, "residual.bias_nm", &c.residual.bias_nm)?;
+    match &c.residual.joint_space {
+        Some(js) if !js.is_valid(d) => {
+            return Err(artifact_error(
+                path,
+                "residual.joint_space",
+                format!(
+                    "expected a {d} × {d} lower-triangular covariance factor with a positive \
+                     diagonal and positive finite scales"
+                ),
+            ));
+        }
+        None if c.aggregation.needs_joint_space() => {
+            return Err(artifact_error(
+                path,
+                "residual.joint_space",
+                format!(
+                    "missing; the {} needs the residual covariance (fit it with `copre train \
+                     --score`)",
+                    c.aggregation.name()
+                ),
+            ));
+        }
+        _ => {}
+    }
     if let Some(cal) = &c.calibration {
         // γ = 0 would alarm on every sample; calibration floors it at the smallest positive f64.
         check_value(

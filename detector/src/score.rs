@@ -22,6 +22,15 @@ pub enum Aggregation {
     StandardizedNorm,
     /// The L1 norm of the unweighted residual (the NEXT-based baseline's score).
     L1,
+    /// The whitened joint-space norm `‖L⁻¹ r‖` (Σ = L Lᵀ the covariance of the contact-free
+    /// training residuals): a Mahalanobis distance, χ-distributed with d degrees of freedom for
+    /// Gaussian residuals. It keeps residuals the end-effector fit cannot explain (contact on a
+    /// link other than the tool).
+    WhitenedNorm,
+    /// The larger of the weighted Jacobian fit's ‖f̂‖ and the whitened norm, each divided by
+    /// its 99th percentile on the contact-free runs it was fitted on ([`JointSpace`]): contact at
+    /// the tool or anywhere else on the arm, under one threshold.
+    Combined,
 }
 
 impl Aggregation {
@@ -32,14 +41,38 @@ impl Aggregation {
             Self::UnweightedJacobian => "unweighted Jacobian fit",
             Self::StandardizedNorm => "standardised residual norm",
             Self::L1 => "L1 residual norm",
+            Self::WhitenedNorm => "whitened joint-space norm",
+            Self::Combined => "combined end-effector force and joint-space score",
         }
     }
 
     /// Whether the aggregation produces an equivalent end-effector force.
     pub fn has_force(self) -> bool {
-        matches!(self, Self::WeightedJacobian | Self::UnweightedJacobian)
+        matches!(
+            self,
+            Self::WeightedJacobian | Self::UnweightedJacobian | Self::Combined
+        )
+    }
+
+    /// Whether the aggregation needs the residual covariance ([`ResidualStats::joint_space`]).
+    pub fn needs_joint_space(self) -> bool {
+        matches!(self, Self::WhitenedNorm | Self::Combined)
+    }
+
+    /// The unit of the score and of its threshold γ: `N` for ‖f̂‖, `N·m` for the L1 norm, `1`
+    /// for the standardised and whitened norms and the combined score.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Self::WeightedJacobian | Self::UnweightedJacobian => "N",
+            Self::L1 => "N·m",
+            Self::StandardizedNorm | Self::WhitenedNorm | Self::Combined => "1",
+        }
     }
 }
+
+/// The percentile (0–100) of the contact-free scores that [`Aggregation::Combined`] divides each
+/// score by.
+pub const COMBINED_PERCENTILE: f64 = 99.0;
 
 /// Damping of the least-squares fit (paper: λ = 1e-3 relative, ε = 1e-12).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -66,7 +99,119 @@ pub struct ResidualStats {
     pub bias_nm: Vec<f64>,
     /// σ: max(1.4826·MAD, 1e-4) of the training residuals, N·m.
     pub sigma_nm: Vec<f64>,
+    /// The residual covariance and the combined score's scales, for the whitened and the
+    /// combined score; absent until [`crate::ModelArtifact::set_aggregation`] fits them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_space: Option<JointSpace>,
 }
+
+/// The contact-free residual's covariance and the scales of the combined score.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JointSpace {
+    /// L, lower triangular with a positive diagonal, Σ = L Lᵀ: Σ the covariance of the
+    /// bias-corrected residuals (plus σ_floor² on the diagonal), row-major d × d, N·m.
+    pub covariance_cholesky_nm: Vec<f64>,
+    /// The weighted Jacobian fit's ‖f̂‖ at [`COMBINED_PERCENTILE`] on the fitted runs, N.
+    pub force_scale_n: f64,
+    /// The whitened norm at [`COMBINED_PERCENTILE`] on the fitted runs.
+    pub whitened_scale: f64,
+}
+
+impl JointSpace {
+    /// The covariance factor of bias-corrected residual rows, with unit scales (set them with
+    /// [`JointSpace::with_scales`]). `None` without rows, with rows of unequal length or
+    /// non-finite values.
+    pub fn from_residuals(rows: &[Vec<f64>]) -> Option<Self> {
+        let d = rows.first()?.len();
+        if d == 0
+            || rows
+                .iter()
+                .any(|r| r.len() != d || r.iter().any(|v| !v.is_finite()))
+        {
+            return None;
+        }
+        let n = rows.len() as f64;
+        let mut mean = vec![0.0; d];
+        for r in rows {
+            for (m, v) in mean.iter_mut().zip(r) {
+                *m += v / n;
+            }
+        }
+        let mut cov = nalgebra::DMatrix::<f64>::zeros(d, d);
+        for r in rows {
+            let c = nalgebra::DVector::from_iterator(d, r.iter().zip(&mean).map(|(v, m)| v - m));
+            cov += &c * c.transpose() / n;
+        }
+        for j in 0..d {
+            cov[(j, j)] += SIGMA_FLOOR_NM * SIGMA_FLOOR_NM;
+        }
+        let l = cov.cholesky()?.l();
+        let mut covariance_cholesky_nm = Vec::with_capacity(d * d);
+        for i in 0..d {
+            for j in 0..d {
+                covariance_cholesky_nm.push(l[(i, j)]);
+            }
+        }
+        Some(Self {
+            covariance_cholesky_nm,
+            force_scale_n: 1.0,
+            whitened_scale: 1.0,
+        })
+    }
+
+    /// The same covariance with the combined score's scales.
+    pub fn with_scales(self, force_scale_n: f64, whitened_scale: f64) -> Self {
+        Self {
+            force_scale_n,
+            whitened_scale,
+            ..self
+        }
+    }
+
+    /// The joint count.
+    pub fn joints(&self) -> usize {
+        (self.covariance_cholesky_nm.len() as f64).sqrt().round() as usize
+    }
+
+    /// `‖L⁻¹ r‖`, by forward substitution. NaN if `r` has another length than the joint count.
+    pub fn whitened_norm(&self, r_nm: &[f64]) -> f64 {
+        let d = r_nm.len();
+        if d * d != self.covariance_cholesky_nm.len() {
+            return f64::NAN;
+        }
+        if d > MAX_JOINTS {
+            return f64::NAN;
+        }
+        let l = &self.covariance_cholesky_nm;
+        let mut z = [0.0; MAX_JOINTS];
+        let mut sum_sq = 0.0;
+        for i in 0..d {
+            let mut v = r_nm[i];
+            for k in 0..i {
+                v -= l[i * d + k] * z[k];
+            }
+            z[i] = v / l[i * d + i];
+            sum_sq += z[i] * z[i];
+        }
+        sum_sq.sqrt()
+    }
+
+    /// Whether L is a d × d lower-triangular factor with a positive, finite diagonal and
+    /// finite positive scales (the check of a model read from disk).
+    pub fn is_valid(&self, d: usize) -> bool {
+        let l = &self.covariance_cholesky_nm;
+        l.len() == d * d
+            && l.iter().all(|v| v.is_finite())
+            && (0..d).all(|i| l[i * d + i] > 0.0 && (i + 1..d).all(|j| l[i * d + j] == 0.0))
+            && self.force_scale_n.is_finite()
+            && self.force_scale_n > 0.0
+            && self.whitened_scale.is_finite()
+            && self.whitened_scale > 0.0
+    }
+}
+
+/// The most joints a whitened norm is computed for: a model's most (stack storage).
+pub const MAX_JOINTS: usize = *crate::limits::JOINTS.end();
 
 impl ResidualStats {
     /// Estimates bias and scale from residual rows (one row per window, one column per joint).
@@ -92,7 +237,11 @@ impl ResidualStats {
             let mad = median(&mut col);
             sigma_nm[j] = (MAD_TO_SIGMA * mad).max(SIGMA_FLOOR_NM);
         }
-        Some(Self { bias_nm, sigma_nm })
+        Some(Self {
+            bias_nm,
+            sigma_nm,
+            joint_space: None,
+        })
     }
 
     /// Unit scales (the unweighted variants), zero bias kept as given.
@@ -100,6 +249,7 @@ impl ResidualStats {
         Self {
             bias_nm: self.bias_nm.clone(),
             sigma_nm: vec![1.0; self.sigma_nm.len()],
+            joint_space: self.joint_space.clone(),
         }
     }
 }
@@ -168,13 +318,24 @@ pub fn l1_norm(r_nm: &[f64]) -> f64 {
 }
 
 /// One score by the chosen aggregation; returns the score and f̂ where the aggregation has one.
+///
+/// The whitened and the combined score read `stats.joint_space`; without it they are NaN (a
+/// model's configuration is checked for it when read, and
+/// [`crate::ModelArtifact::set_aggregation`] fits it).
 pub fn score(
     aggregation: Aggregation,
     j_world: &Matrix3xX<f64>,
     r_nm: &[f64],
-    sigma_nm: &[f64],
+    stats: &ResidualStats,
     damping: Damping,
 ) -> (f64, Option<Vector3<f64>>) {
+    let sigma_nm = &stats.sigma_nm;
+    let whitened = |r: &[f64]| {
+        stats
+            .joint_space
+            .as_ref()
+            .map_or(f64::NAN, |js| js.whitened_norm(r))
+    };
     match aggregation {
         Aggregation::WeightedJacobian => {
             let f = weighted_force(j_world, r_nm, sigma_nm, damping);
@@ -187,6 +348,15 @@ pub fn score(
         }
         Aggregation::StandardizedNorm => (standardized_norm(r_nm, sigma_nm), None),
         Aggregation::L1 => (l1_norm(r_nm), None),
+        Aggregation::WhitenedNorm => (whitened(r_nm), None),
+        Aggregation::Combined => {
+            let f = weighted_force(j_world, r_nm, sigma_nm, damping);
+            let Some(js) = &stats.joint_space else {
+                return (f64::NAN, Some(f));
+            };
+            let s = (f.norm() / js.force_scale_n).max(js.whitened_norm(r_nm) / js.whitened_scale);
+            (s, Some(f))
+        }
     }
 }
 
@@ -274,24 +444,99 @@ mod tests {
     fn the_other_aggregations() {
         let j = jacobian();
         let r = [0.3, -0.4, 0.0, 0.0, 0.0, 0.0];
-        let sigma = [0.1, 0.2, 1.0, 1.0, 1.0, 1.0];
-        let (s, f) = score(
-            Aggregation::StandardizedNorm,
-            &j,
-            &r,
-            &sigma,
-            Damping::default(),
-        );
+        let stats = ResidualStats {
+            bias_nm: vec![0.0; 6],
+            sigma_nm: vec![0.1, 0.2, 1.0, 1.0, 1.0, 1.0],
+            joint_space: None,
+        };
+        let d = Damping::default();
+        let (s, f) = score(Aggregation::StandardizedNorm, &j, &r, &stats, d);
         assert!((s - (9.0f64 + 4.0).sqrt()).abs() < 1e-12 && f.is_none());
-        let (s, _) = score(Aggregation::L1, &j, &r, &sigma, Damping::default());
+        let (s, _) = score(Aggregation::L1, &j, &r, &stats, d);
         assert!((s - 0.7).abs() < 1e-12);
-        let (s, f) = score(
-            Aggregation::UnweightedJacobian,
-            &j,
-            &r,
-            &sigma,
-            Damping::default(),
-        );
+        let (s, f) = score(Aggregation::UnweightedJacobian, &j, &r, &stats, d);
         assert!((s - f.unwrap().norm()).abs() < 1e-15);
+        // Without a fitted covariance the joint-space scores are NaN, never a silent zero.
+        assert!(
+            score(Aggregation::WhitenedNorm, &j, &r, &stats, d)
+                .0
+                .is_nan()
+        );
+        assert!(score(Aggregation::Combined, &j, &r, &stats, d).0.is_nan());
+    }
+
+    /// Correlated contact-free residuals: r = A e with e ~ N(0, I), so Σ = A Aᵀ.
+    fn correlated_rows(n: usize, seed: u64) -> (Vec<Vec<f64>>, nalgebra::DMatrix<f64>) {
+        let a = nalgebra::DMatrix::from_row_slice(
+            3,
+            3,
+            &[0.2, 0.0, 0.0, 0.15, 0.05, 0.0, -0.1, 0.02, 0.01],
+        );
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let normal = rand_distr::StandardNormal;
+        let rows = (0..n)
+            .map(|_| {
+                let e = nalgebra::DVector::from_fn(3, |_, _| rng.sample::<f64, _>(normal));
+                (&a * e).iter().copied().collect()
+            })
+            .collect();
+        (rows, a)
+    }
+
+    #[test]
+    fn the_whitened_norm_is_the_mahalanobis_distance_of_the_fitted_covariance() {
+        let (rows, a) = correlated_rows(20_000, 5);
+        let js = JointSpace::from_residuals(&rows).unwrap();
+        assert_eq!(js.joints(), 3);
+        assert!(js.is_valid(3));
+        // ‖L⁻¹ r‖² against rᵀ Σ⁻¹ r of the true Σ, on a few probe vectors.
+        let sigma_inv = (&a * a.transpose()).try_inverse().unwrap();
+        for r in [[0.1, 0.0, 0.0], [0.0, 0.05, -0.02], [0.3, 0.2, -0.1]] {
+            let v = nalgebra::DVector::from_row_slice(&r);
+            let truth = (v.transpose() * &sigma_inv * &v)[(0, 0)].sqrt();
+            let got = js.whitened_norm(&r);
+            assert!((got - truth).abs() < 0.03 * truth, "{got} vs {truth}");
+        }
+        // On the rows themselves, the mean squared norm is the joint count (χ² with 3 dof).
+        let mean_sq: f64 = rows
+            .iter()
+            .map(|r| js.whitened_norm(r).powi(2))
+            .sum::<f64>()
+            / rows.len() as f64;
+        assert!((mean_sq - 3.0).abs() < 0.01, "{mean_sq}");
+        assert!(js.whitened_norm(&[1.0, 2.0]).is_nan());
+        assert!(JointSpace::from_residuals(&[vec![f64::NAN, 1.0, 0.0]]).is_none());
+    }
+
+    #[test]
+    fn a_residual_outside_the_tool_jacobian_moves_the_whitened_norm_not_the_force() {
+        // A torque on joint 1 alone, as a push on the first link gives: J's first column is
+        // along y only, so the tool-force fit explains it with a y force; with J's first column
+        // zeroed (a link the tool's Jacobian does not reach) the fit has nothing to explain it
+        // with, while the joint-space norm sees it just the same.
+        let mut j = jacobian();
+        j.column_mut(0).fill(0.0);
+        let sigma = vec![0.01; 6];
+        let mut l = vec![0.0; 36];
+        for i in 0..6 {
+            l[i * 6 + i] = 0.01;
+        }
+        let stats = ResidualStats {
+            bias_nm: vec![0.0; 6],
+            sigma_nm: sigma,
+            joint_space: Some(JointSpace {
+                covariance_cholesky_nm: l,
+                force_scale_n: 0.5,
+                whitened_scale: 5.0,
+            }),
+        };
+        let r = [0.2, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let d = Damping::default();
+        let (force, _) = score(Aggregation::WeightedJacobian, &j, &r, &stats, d);
+        let (white, f) = score(Aggregation::WhitenedNorm, &j, &r, &stats, d);
+        assert!(force < 1e-9 && f.is_none(), "force {force}");
+        assert!((white - 20.0).abs() < 1e-9, "whitened {white}");
+        let (combined, f) = score(Aggregation::Combined, &j, &r, &stats, d);
+        assert!((combined - 4.0).abs() < 1e-9 && f.is_some(), "{combined}");
     }
 }

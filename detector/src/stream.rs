@@ -291,7 +291,7 @@ impl Scorer {
             self.aggregation,
             &j,
             &self.residual,
-            &self.stats.sigma_nm,
+            &self.stats,
             self.damping,
         );
         (v, f.map(|f| [f.x, f.y, f.z]))
@@ -460,31 +460,7 @@ pub fn evaluate_run(
     samples: &[Sample],
 ) -> Result<Vec<DetectorOutput>> {
     let mut p = parts(artifact, chain)?;
-    let mut outs = Vec::with_capacity(samples.len());
-    let mut ends = Vec::new();
-    let mut good = 0usize;
-    for s in samples {
-        let mut out = DetectorOutput {
-            t_secs: s.state.t_secs,
-            score: None,
-            normalized: None,
-            force_world_n: None,
-            decision: Decision::WarmingUp,
-        };
-        match p.gate.check(s) {
-            Err(kind) => {
-                good = 0;
-                out.decision = Decision::Fault(kind);
-            }
-            Ok(()) => {
-                good += 1;
-                if good >= p.span {
-                    ends.push(outs.len());
-                }
-            }
-        }
-        outs.push(out);
-    }
+    let (mut outs, ends) = gate_run(&mut p, samples);
     let preds = artifact.predictor.predict_torque_batch(samples, &ends)?;
     let mut next = ends.iter().zip(preds).peekable();
     for (i, out) in outs.iter_mut().enumerate() {
@@ -510,6 +486,67 @@ pub fn evaluate_run(
         };
     }
     Ok(outs)
+}
+
+/// The gate over a whole run: an output per sample (warming up, or the fault) and the indices
+/// of the samples with L + H good samples up to them (those the detector scores).
+fn gate_run(p: &mut Parts, samples: &[Sample]) -> (Vec<DetectorOutput>, Vec<usize>) {
+    let mut outs = Vec::with_capacity(samples.len());
+    let mut ends = Vec::new();
+    let mut good = 0usize;
+    for s in samples {
+        let mut out = DetectorOutput {
+            t_secs: s.state.t_secs,
+            score: None,
+            normalized: None,
+            force_world_n: None,
+            decision: Decision::WarmingUp,
+        };
+        match p.gate.check(s) {
+            Err(kind) => {
+                good = 0;
+                out.decision = Decision::Fault(kind);
+            }
+            Ok(()) => {
+                good += 1;
+                if good >= p.span {
+                    ends.push(outs.len());
+                }
+            }
+        }
+        outs.push(out);
+    }
+    (outs, ends)
+}
+
+/// The bias-corrected residuals `τ − τ̂ − b` (N·m) at every sample the detector scores in a
+/// run, each with the sample's index: what the joint-space statistics are fitted on.
+///
+/// # Errors
+/// As [`evaluate_run`].
+pub fn run_residuals(
+    artifact: &ModelArtifact,
+    chain: &Chain,
+    samples: &[Sample],
+) -> Result<Vec<(usize, Vec<f64>)>> {
+    let mut p = parts(artifact, chain)?;
+    let (_, ends) = gate_run(&mut p, samples);
+    let preds = artifact.predictor.predict_torque_batch(samples, &ends)?;
+    let bias = &artifact.config.residual.bias_nm;
+    Ok(ends
+        .into_iter()
+        .zip(preds)
+        .map(|(i, tau_hat)| {
+            let tau = &samples[i].state.tau_nm;
+            let r = tau
+                .iter()
+                .zip(&tau_hat)
+                .zip(bias)
+                .map(|((m, e), b)| m - e - b)
+                .collect();
+            (i, r)
+        })
+        .collect())
 }
 
 /// Per-sample scores of a run (`None` while warming up or at a fault), for calibration.

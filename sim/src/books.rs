@@ -144,6 +144,36 @@ pub fn paper_stacks(gravity_m_s2: f64, table_friction: f64) -> Result<Vec<BookSt
         .collect()
 }
 
+/// The link-contact trials' boxes: the paper's five masses and sliding resistances in boxes of
+/// the books' footprint, all `height_m` tall (light boxes: the density follows from the mass),
+/// named `box-<grams>g`.
+///
+/// # Errors
+/// As [`BookStack::new`].
+pub fn paper_boxes(
+    gravity_m_s2: f64,
+    table_friction: f64,
+    height_m: f64,
+) -> Result<Vec<BookStack>> {
+    PAPER_STACK_MASSES_KG
+        .iter()
+        .zip(PAPER_SLIDING_RESISTANCE_N)
+        .map(|(&m, f)| {
+            let density = m / (BOOK_FOOTPRINT_M[0] * BOOK_FOOTPRINT_M[1] * height_m);
+            let mut b = BookStack::new(
+                m,
+                f,
+                BOOK_FOOTPRINT_M,
+                density,
+                gravity_m_s2,
+                table_friction,
+            )?;
+            b.name = format!("box-{:.0}g", m * 1000.0);
+            Ok(b)
+        })
+        .collect()
+}
+
 /// rapier's Coulomb corner-friction factor κ of a uniform box with `half_extents_m` sliding on its
 /// bottom face in the direction `dir` (box frame, xy): the sliding resistance is `κ·μ·N`.
 ///

@@ -275,6 +275,50 @@ impl ChainKernel {
         )
     }
 
+    /// The generalised force (N·m per joint, into `out`, n entries) of a wrench on moving body
+    /// `body` at the configuration of `frames`: force `force_n` and torque `torque_nm` about the
+    /// point `at_m` (all base frame). Joints after `body` carry none of it.
+    pub fn body_wrench_torques(
+        &self,
+        frames: &Frames,
+        body: usize,
+        at_m: &Vector3,
+        force_n: &Vector3,
+        torque_nm: &Vector3,
+        out: &mut [f64],
+    ) {
+        for (i, o) in out.iter_mut().enumerate().take(self.n) {
+            *o = if i <= body {
+                let z = frames.base_r[i] * self.joints[i].axis;
+                z.cross(&(at_m - frames.base_p[i])).dot(force_n) + z.dot(torque_nm)
+            } else {
+                0.0
+            };
+        }
+    }
+
+    /// The translational Jacobian (3 × n, column-major into `out`, 3n entries) of the point
+    /// `at_m` (base frame) carried by moving body `body`: the columns of later joints are zero.
+    pub fn body_jacobian_translational(
+        &self,
+        frames: &Frames,
+        body: usize,
+        at_m: &Vector3,
+        out: &mut [f64],
+    ) {
+        for i in 0..self.n {
+            let v = if i <= body {
+                let z = frames.base_r[i] * self.joints[i].axis;
+                z.cross(&(at_m - frames.base_p[i]))
+            } else {
+                Vector3::zeros()
+            };
+            out[3 * i] = v.x;
+            out[3 * i + 1] = v.y;
+            out[3 * i + 2] = v.z;
+        }
+    }
+
     /// The translational Jacobian (3 × n, column-major into `out`, 3n entries) of the point
     /// `p_in_tip_m` (tip frame) at the configuration of `frames`.
     pub fn jacobian_translational(&self, frames: &Frames, p_in_tip_m: &Vector3, out: &mut [f64]) {
@@ -294,6 +338,42 @@ impl ChainKernel {
 mod tests {
     use super::*;
     use copre_robot::models::{arx_l5_official, g1_right_arm};
+
+    #[test]
+    fn a_wrench_on_a_body_gives_the_jacobian_transpose_torques() {
+        // On the last body the torques are Jᵀ[f; m] of the chain's Jacobian at the point; on
+        // an inner body the joints beyond it carry nothing.
+        let chain = g1_right_arm().unwrap();
+        let k = ChainKernel::new(&chain).unwrap();
+        let n = chain.dof();
+        let q: Vec<f64> = (0..n).map(|i| 0.2 * i as f64 - 0.3).collect();
+        let frames = k.frames(&q);
+        let tip = chain.tool_pose(&q);
+        let p_tip = Vector3::new(0.01, -0.02, 0.03);
+        let at = tip.transform_point(&p_tip.into()).coords;
+        let (f, m) = (Vector3::new(1.0, -2.0, 0.5), Vector3::new(0.1, 0.2, -0.3));
+        let mut tau = vec![0.0; n];
+        k.body_wrench_torques(&frames, n - 1, &at, &f, &m, &mut tau);
+        let j = chain.jacobian_at(&q, &p_tip);
+        for (i, t) in tau.iter().enumerate() {
+            let col = j.column(i);
+            let want = col.fixed_rows::<3>(0).dot(&f) + col.fixed_rows::<3>(3).dot(&m);
+            assert!((t - want).abs() < 1e-12, "joint {i}: {t} vs {want}");
+        }
+        k.body_wrench_torques(&frames, 2, &at, &f, &m, &mut tau);
+        assert!(tau[3..].iter().all(|t| *t == 0.0) && tau[..3].iter().any(|t| *t != 0.0));
+        let mut jv = vec![0.0; 3 * n];
+        k.body_jacobian_translational(&frames, 2, &at, &mut jv);
+        for i in 0..n {
+            let col = Vector3::new(jv[3 * i], jv[3 * i + 1], jv[3 * i + 2]);
+            let want = if i <= 2 {
+                j.column(i).fixed_rows::<3>(0).into_owned()
+            } else {
+                Vector3::zeros()
+            };
+            assert!((col - want).norm() < 1e-12, "column {i}");
+        }
+    }
 
     #[test]
     fn matches_the_chain_everywhere() {

@@ -82,7 +82,7 @@ pub mod world;
 
 pub use self::books::{
     BOOK_FOOTPRINT_M, BookStack, PAPER_DENSITY_KG_M3, PAPER_SLIDING_RESISTANCE_N,
-    PAPER_STACK_MASSES_KG, coulomb_corner_factor, paper_stacks,
+    PAPER_STACK_MASSES_KG, coulomb_corner_factor, paper_boxes, paper_stacks,
 };
 pub use self::ee_shape::EeShape;
 pub use self::error::{Error, Result};

@@ -93,6 +93,23 @@ pub struct ContactLoad {
     pub inertia_kg: Matrix3,
     /// Where the contact acts, in the tip frame, m (for the added mass's Jacobian).
     pub point_in_tip_m: Vector3,
+    /// The engine's contacts on links other than the end effector (empty: none).
+    pub links: Vec<LinkLoad>,
+}
+
+/// The engine's contact on one moving link of the arm (not the end effector).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinkLoad {
+    /// The moving body (index into the chain's links) that is touched.
+    pub body: usize,
+    /// The force on the link, base frame, N.
+    pub force_n: Vector3,
+    /// The torque on the link about `point_m`, base frame, N·m.
+    pub torque_nm: Vector3,
+    /// Where the contact acts (the force-weighted contact point), base frame, m.
+    pub point_m: Vector3,
+    /// Mass of what the link pushes (`Σ m n nᵀ` over the touched free objects), kg.
+    pub inertia_kg: Matrix3,
 }
 
 impl ContactLoad {
@@ -102,6 +119,7 @@ impl ContactLoad {
             wrench: Wrench::zero(),
             inertia_kg: Matrix3::zeros(),
             point_in_tip_m: Vector3::zeros(),
+            links: Vec::new(),
         }
     }
 }
@@ -243,6 +261,45 @@ impl ArmPlant {
         self.kernel.tip_pose(&self.frames)
     }
 
+    /// Adds the link contacts to the step's system: their generalised forces to `rhs` (times
+    /// h, as the other torques) and the pushed masses, through each contact point's Jacobian, to
+    /// the matrix `a` (as the end effector's added mass).
+    fn add_link_loads(&self, links: &[LinkLoad], h_secs: f64, a: &mut [f64], rhs: &mut [f64]) {
+        let n = self.chain.dof();
+        for l in links {
+            let mut tau = [0.0; KERNEL_MAX_DOF];
+            self.kernel.body_wrench_torques(
+                &self.frames,
+                l.body,
+                &l.point_m,
+                &l.force_n,
+                &l.torque_nm,
+                &mut tau[..n],
+            );
+            for j in 0..n {
+                rhs[j] += h_secs * tau[j];
+            }
+            if l.inertia_kg.norm_squared() == 0.0 {
+                continue;
+            }
+            let mut jv = [0.0; 3 * KERNEL_MAX_DOF];
+            self.kernel.body_jacobian_translational(
+                &self.frames,
+                l.body,
+                &l.point_m,
+                &mut jv[..3 * n],
+            );
+            for i in 0..n {
+                let ji = Vector3::new(jv[3 * i], jv[3 * i + 1], jv[3 * i + 2]);
+                let mji = l.inertia_kg * ji;
+                for j in 0..n {
+                    let jj = Vector3::new(jv[3 * j], jv[3 * j + 1], jv[3 * j + 2]);
+                    a[i * n + j] += jj.dot(&mji);
+                }
+            }
+        }
+    }
+
     /// The pose of moving body `i` at the current position (base frame).
     pub fn link_pose(&self, i: usize) -> Isometry3 {
         self.kernel.link_pose(&self.frames, i)
@@ -315,6 +372,7 @@ impl ArmPlant {
             // The bristle's h·v term is already in `tau_f` (z_pred); only Δ is implicit for it.
             rhs[j] = h_secs * (dr.tau_nm + tau_stop - tau_f - bias[j]) - h_secs * h_secs * k * v;
         }
+        self.add_link_loads(&contact.links, h_secs, &mut a[..n * n], &mut rhs[..n]);
         if has_contact && contact.inertia_kg.norm_squared() > 0.0 {
             let mut jv = [0.0; 3 * KERNEL_MAX_DOF];
             self.kernel.jacobian_translational(

@@ -178,6 +178,10 @@ pub struct ManifestEntry {
     /// protocol never sets it, the benchmark's payload-change trials do).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub payload_kg: Option<f64>,
+    /// Link-contact trials (the benchmark's, beyond the protocol): the link other than the end
+    /// effector that pressed hardest on the box (absent: the end effector's contact).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_link: Option<String>,
 }
 
 /// A stack as the manifest describes it.
@@ -647,6 +651,7 @@ fn record_one(
         min_table_clearance_m: r9(report.min_ee_clearance_m.min(report.min_link_clearance_m)),
         contact_steps: report.contact_steps,
         payload_kg: None,
+        contact_link: None,
     })
 }
 
@@ -819,6 +824,7 @@ mod tests {
                 min_table_clearance_m: 0.0,
                 contact_steps: 0,
                 payload_kg: None,
+                contact_link: None,
             })
             .collect();
         let folds = folds_of(RobotKind::G1, &entries);

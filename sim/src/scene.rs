@@ -124,6 +124,12 @@ struct EndEffector {
     collider: ColliderHandle,
 }
 
+/// A kinematic body carrying one arm link's collision shapes (other than the end effector's).
+struct LinkBody {
+    body: RigidBodyHandle,
+    collider: ColliderHandle,
+}
+
 /// One object the end effector touched in the last step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EeContact {
@@ -158,6 +164,7 @@ pub struct Scene {
     objects: Vec<Object>,
     probes: Vec<Probe>,
     ee: Option<EndEffector>,
+    links: Vec<LinkBody>,
     t_secs: f64,
     steps: u64,
     /// Whether the last call to [`Scene::step_or_skip`] skipped the engine.
@@ -290,6 +297,7 @@ impl Scene {
             objects: Vec::new(),
             probes: Vec::new(),
             ee: None,
+            links: Vec::new(),
             t_secs: 0.0,
             steps: 0,
             skipped_last: false,
@@ -497,25 +505,141 @@ impl Scene {
     /// Whether every dynamic object is asleep and `world_from_ee` keeps the end effector's shape
     /// more than `margin_m` from every object's bounding box: then a step would change nothing.
     pub fn is_idle_with_ee_at(&self, world_from_ee: &Isometry3<f64>, margin_m: f64) -> bool {
-        let Some(ee) = self.ee.as_ref() else {
-            return self
-                .objects
-                .iter()
-                .all(|o| self.bodies[o.body].is_fixed() || self.bodies[o.body].is_sleeping());
-        };
-        let col = &self.colliders[ee.collider];
-        let Some(rel) = col.position_wrt_parent() else {
+        self.is_idle_at(world_from_ee, &[], margin_m)
+    }
+
+    /// As [`Scene::is_idle_with_ee_at`], with the link bodies at `world_from_links` (one pose
+    /// per link body, in [`Scene::add_link_body`] order) kept clear as well.
+    pub fn is_idle_at(
+        &self,
+        world_from_ee: &Isometry3<f64>,
+        world_from_links: &[Isometry3<f64>],
+        margin_m: f64,
+    ) -> bool {
+        let asleep = self
+            .objects
+            .iter()
+            .all(|o| self.bodies[o.body].is_fixed() || self.bodies[o.body].is_sleeping());
+        if !asleep {
             return false;
+        }
+        let clear = |collider: ColliderHandle, world_from_body: &Isometry3<f64>| {
+            let col = &self.colliders[collider];
+            let Some(rel) = col.position_wrt_parent() else {
+                return false;
+            };
+            let pose = to_pose(world_from_body) * *rel;
+            let aabb = col.shape().compute_aabb(&pose).loosened(margin_m as f32);
+            self.objects
+                .iter()
+                .all(|o| !self.colliders[o.collider].compute_aabb().intersects(&aabb))
         };
-        let ee_pose = to_pose(world_from_ee) * *rel;
-        let ee_box = col.shape().compute_aabb(&ee_pose).loosened(margin_m as f32);
-        self.objects.iter().all(|o| {
-            let body = &self.bodies[o.body];
-            (body.is_fixed() || body.is_sleeping())
-                && !self.colliders[o.collider]
-                    .compute_aabb()
-                    .intersects(&ee_box)
+        if let Some(ee) = self.ee.as_ref()
+            && !clear(ee.collider, world_from_ee)
+        {
+            return false;
+        }
+        self.links
+            .iter()
+            .zip(world_from_links)
+            .all(|(l, pose)| clear(l.collider, pose))
+    }
+
+    /// Adds a kinematic body carrying an arm link's collision `shape` (in the link's frame) at
+    /// `world_from_link`; returns its index. Like the end effector, it touches objects only
+    /// (kinematic bodies meet neither the table nor each other in rapier).
+    ///
+    /// # Errors
+    /// A bad friction coefficient.
+    pub fn add_link_body(
+        &mut self,
+        shape: SharedShape,
+        friction: f64,
+        world_from_link: &Isometry3<f64>,
+    ) -> Result<usize> {
+        check_friction("friction", friction)?;
+        let body = self
+            .bodies
+            .insert(RigidBodyBuilder::kinematic_position_based().pose(to_pose(world_from_link)));
+        let collider = self.colliders.insert_with_parent(
+            ColliderBuilder::new(shape).friction(friction as f32),
+            body,
+            &mut self.bodies,
+        );
+        self.links.push(LinkBody { body, collider });
+        Ok(self.links.len() - 1)
+    }
+
+    /// How many link bodies the scene has.
+    pub fn link_body_count(&self) -> usize {
+        self.links.len()
+    }
+
+    fn link(&self, k: usize) -> Result<&LinkBody> {
+        self.links.get(k).ok_or(Error::InvalidParameter {
+            name: "link body",
+            value: k as f64,
+            expected: "an index below the number of link bodies",
         })
+    }
+
+    /// The contact wrench on link body `k` in the last step, world frame, torque about
+    /// `about_m` (world frame). Zero after a skipped step.
+    ///
+    /// # Errors
+    /// An unknown link body.
+    pub fn link_contact_wrench(&self, k: usize, about_m: &Vector3<f64>) -> Result<ContactWrench> {
+        let l = self.link(k)?;
+        if self.skipped_last {
+            return Ok(ContactWrench::ZERO);
+        }
+        Ok(self.contact_wrench_on(l.collider, to_vec(about_m), None))
+    }
+
+    /// Every object link body `k` touched in the last step (as [`Scene::ee_contacts`]).
+    ///
+    /// # Errors
+    /// An unknown link body.
+    pub fn link_contacts(&self, k: usize) -> Result<Vec<EeContact>> {
+        let l = self.link(k)?;
+        Ok(self.contacts_of(l.collider))
+    }
+
+    /// The distance from link body `k`'s shape to `shape` at `world_from_shape`, m (zero when
+    /// they touch or overlap).
+    ///
+    /// # Errors
+    /// An unknown link body, or a shape pair parry cannot measure.
+    pub fn link_distance_m(
+        &self,
+        k: usize,
+        shape: &SharedShape,
+        world_from_shape: &Isometry3<f64>,
+    ) -> Result<f64> {
+        let l = self.link(k)?;
+        let col = &self.colliders[l.collider];
+        parry3d::query::distance(
+            col.position(),
+            col.shape(),
+            &to_pose(world_from_shape),
+            shape.as_ref(),
+        )
+        .map(|d| f64::from(d.distance))
+        .map_err(|_| Error::InvalidParameter {
+            name: "shape",
+            value: f64::NAN,
+            expected: "a shape parry measures distances to",
+        })
+    }
+
+    /// The world bounding box of link body `k`'s shape, `(min, max)`, m.
+    ///
+    /// # Errors
+    /// An unknown link body.
+    pub fn link_aabb_m(&self, k: usize) -> Result<(Vector3<f64>, Vector3<f64>)> {
+        let l = self.link(k)?;
+        let aabb = self.colliders[l.collider].compute_aabb();
+        Ok((from_vec(aabb.mins), from_vec(aabb.maxs)))
     }
 
     /// Engine steps actually run (excluding those [`Scene::step_or_skip`] skipped).
@@ -527,15 +651,20 @@ impl Scene {
     /// end effector had to move, in contact-pair order. Empty after a skipped step.
     pub fn ee_contacts(&self) -> Result<Vec<EeContact>> {
         let ee = self.ee.as_ref().ok_or(Error::NoEndEffector)?;
+        Ok(self.contacts_of(ee.collider))
+    }
+
+    /// The contacts of one collider in the last step (see [`Scene::ee_contacts`]).
+    fn contacts_of(&self, collider: ColliderHandle) -> Vec<EeContact> {
         let mut out = Vec::new();
         if self.skipped_last {
-            return Ok(out);
+            return out;
         }
-        for pair in self.narrow_phase.contact_pairs_with(ee.collider) {
+        for pair in self.narrow_phase.contact_pairs_with(collider) {
             if !pair.has_any_active_contact() {
                 continue;
             }
-            let (partner, sign) = if pair.collider1 == ee.collider {
+            let (partner, sign) = if pair.collider1 == collider {
                 (pair.collider2, 1.0f32)
             } else {
                 (pair.collider1, -1.0f32)
@@ -590,7 +719,7 @@ impl Scene {
                 point_m: from_vec(point / count as f32),
             });
         }
-        Ok(out)
+        out
     }
 
     /// Sets the pose the end effector reaches at the end of the next [`Scene::step`]. rapier
@@ -719,7 +848,37 @@ impl Scene {
         world_from_ee_next: &Isometry3<f64>,
         margin_m: f64,
     ) -> Result<bool> {
-        if self.is_idle_with_ee_at(world_from_ee_next, margin_m) {
+        self.step_or_skip_with_links(world_from_ee_next, &[], margin_m)
+    }
+
+    /// As [`Scene::step_or_skip`], moving the link bodies to `world_from_links_next` too (one
+    /// pose per link body; the idle test keeps them clear as well).
+    ///
+    /// # Errors
+    /// No end effector, or another number of poses than link bodies.
+    pub fn step_or_skip_with_links(
+        &mut self,
+        world_from_ee_next: &Isometry3<f64>,
+        world_from_links_next: &[Isometry3<f64>],
+        margin_m: f64,
+    ) -> Result<bool> {
+        if !world_from_links_next.is_empty() && world_from_links_next.len() != self.links.len() {
+            return Err(Error::InvalidParameter {
+                name: "link poses",
+                value: world_from_links_next.len() as f64,
+                expected: "one pose per link body",
+            });
+        }
+        let idle = self.is_idle_at(world_from_ee_next, world_from_links_next, margin_m);
+        for (l, pose) in self.links.iter().zip(world_from_links_next) {
+            let body = &mut self.bodies[l.body];
+            if idle {
+                body.set_position(to_pose(pose), false);
+            } else {
+                body.set_next_kinematic_position(to_pose(pose));
+            }
+        }
+        if idle {
             self.teleport_ee(world_from_ee_next)?;
             self.steps += 1;
             self.t_secs = self.steps as f64 * self.config.dt_secs;

@@ -206,6 +206,10 @@ pub struct SimArmConfig {
     pub noise_scale: f64,
     /// Load-dependent gearbox friction per gear stage ([`load_friction_per_joint`]; 0: none).
     pub load_friction: f64,
+    /// Whether the links other than the end effector are in the engine too (their URDF
+    /// collision shapes as kinematic bodies), so that they can push objects and feel it
+    /// ([`WorldConfig::link_colliders`]). Off by default: the tasks touch with the tool only.
+    pub link_colliders: bool,
 }
 
 impl SimArmConfig {
@@ -232,6 +236,7 @@ impl SimArmConfig {
             payload: None,
             noise_scale: realism.noise_scale,
             load_friction: realism.load_friction,
+            link_colliders: false,
         }
     }
 }
@@ -251,6 +256,7 @@ impl SimArmConfig {
             payload: self.payload,
             load_friction: self.load_friction,
             link_check_every,
+            link_colliders: self.link_colliders,
         }
     }
 }

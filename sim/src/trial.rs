@@ -47,6 +47,14 @@ pub enum TrialKind {
         /// Push speed, m/s.
         speed_m_s: f64,
     },
+    /// The pushing path with a box beside it that a link other than the end effector sweeps
+    /// into ([`Workcell::link_obstacle`]; every link is in the engine).
+    LinkContact {
+        /// The box (one of [`crate::paper_boxes`]).
+        stack: BookStack,
+        /// Push speed, m/s.
+        speed_m_s: f64,
+    },
     /// Broad contact-free motion.
     Broad {
         /// Length of the run, s.
@@ -130,6 +138,9 @@ pub struct TrialReport {
     pub stack_travel_m: Option<f64>,
     /// Largest tilt of the stack during the run, rad.
     pub stack_max_tilt_rad: Option<f64>,
+    /// The links other than the end effector that touched anything, with their largest normal
+    /// force, N (link-contact trials; empty otherwise).
+    pub link_contacts: Vec<(String, f64)>,
     /// Whether the ARX SDK ended in damping.
     pub sdk_damping: bool,
     /// The ARX SDK's mode at the end (`None` on the G1).
@@ -162,6 +173,13 @@ pub fn start_configuration(
 struct Truth {
     record_wrench: bool,
     face_x_m: f64,
+    /// Link-contact trials: the scene's link body that defines t_ref, and the box's initial
+    /// shape and pose (`None`: the end effector's leading face defines it).
+    lead_link: Option<(
+        usize,
+        parry3d::shape::SharedShape,
+        copre_robot::math::Isometry3,
+    )>,
     prev_lead: Option<(f64, f64)>,
     t_ref: Option<f64>,
     onset: Option<f64>,
@@ -183,15 +201,22 @@ impl Truth {
     fn observe(&mut self, arm: &SimArm, path: &CartesianPath, stack: Option<crate::ObjectId>) {
         let t = arm.t_secs();
         let w = arm.contact_wrench();
-        let touching = w.normal_force_n > CONTACT_THRESHOLD_N;
+        let links = arm.world().link_contacts();
+        let touching = w.normal_force_n > CONTACT_THRESHOLD_N
+            || links
+                .iter()
+                .any(|c| c.wrench.normal_force_n > CONTACT_THRESHOLD_N);
+        // The force on the stack is the reaction of the forces on the end effector and links.
+        let tip = arm.world_from_tip().translation.vector;
+        let mut f = -w.force_n;
+        let mut torque_origin = -w.torque_nm + tip.cross(&(-w.force_n));
+        for c in links {
+            f -= c.wrench.force_n;
+            torque_origin += -c.wrench.torque_nm + c.point_m.cross(&(-c.wrench.force_n));
+        }
         if arm.cycled_last_step() {
             self.in_contact_at_reading = touching;
             if self.record_wrench {
-                // The force on the stack is the reaction of the force on the end effector.
-                let tip = arm.world_from_tip().translation.vector;
-                let f = -w.force_n;
-                let torque_tip = -w.torque_nm;
-                let torque_origin = torque_tip + tip.cross(&f);
                 self.wrenches.push((
                     t,
                     [f.x, f.y, f.z],
@@ -209,7 +234,25 @@ impl Truth {
             }
             self.last_contact = Some(t);
         }
-        if stack.is_some() && self.t_ref.is_none() {
+        if let Some((k, shape, pose)) = &self.lead_link
+            && self.t_ref.is_none()
+        {
+            // The link's shape reaches the box's initial volume (checked every plant step).
+            match arm.scene().link_distance_m(*k, shape, pose) {
+                Ok(d) if d <= 0.0 => {
+                    self.t_ref = Some(t);
+                    self.events.push((
+                        t,
+                        json!({"kind": "t_ref", "t_secs": t, "face_x_m": self.face_x_m}),
+                    ));
+                }
+                Ok(_) => {}
+                Err(e) => {
+                    self.error.get_or_insert(e);
+                }
+            }
+        }
+        if stack.is_some() && self.t_ref.is_none() && self.lead_link.is_none() {
             let lead = arm
                 .ee_shape()
                 .support_m(&arm.world_from_ee_shape(), &Vector3::x());
@@ -240,7 +283,7 @@ impl Truth {
                 && t >= on + 0.25
                 && t <= t1 - 0.05
             {
-                self.steady_sum += -w.force_n.x;
+                self.steady_sum += f.x;
                 self.steady_n += 1;
             }
         }
@@ -274,7 +317,7 @@ pub fn run_trial(
             let d = p.duration_secs();
             (p, d, None)
         }
-        TrialKind::Contact { stack, speed_m_s } => {
+        TrialKind::Contact { stack, speed_m_s } | TrialKind::LinkContact { stack, speed_m_s } => {
             let p = cell.push_path(*speed_m_s);
             let d = p.duration_secs();
             (p, d, Some(stack.clone()))
@@ -310,10 +353,39 @@ pub fn run_trial(
     config.payload = spec.payload;
     config.noise_scale = spec.realism.noise_scale;
     config.load_friction = spec.realism.load_friction;
+    let link_trial = matches!(spec.kind, TrialKind::LinkContact { .. });
+    config.link_colliders = link_trial;
     let mut arm = SimArm::new(config)?;
-    let stack_id = match &stack {
-        Some(s) => Some(arm.add_object(&s.object(), &cell.stack_pose(s))?),
-        None => None,
+    let obstacle = cell.link_obstacle.clone();
+    let stack_id = match (&stack, link_trial) {
+        (Some(s), false) => Some(arm.add_object(&s.object(), &cell.stack_pose(s))?),
+        (Some(s), true) => {
+            let pose = cell.link_obstacle_pose(s).ok_or(Error::InvalidParameter {
+                name: "trial kind",
+                value: f64::NAN,
+                expected: "a robot with link-contact trials (the G1)",
+            })?;
+            Some(arm.add_object(&s.object(), &pose)?)
+        }
+        (None, _) => None,
+    };
+    let (face_x_m, lead_link) = match (&obstacle, &stack, stack_id, link_trial) {
+        (Some(o), Some(s), Some(id), true) => {
+            let k = arm
+                .world()
+                .link_bodies()
+                .iter()
+                .position(|&b| b == o.body)
+                .ok_or(Error::InvalidParameter {
+                    name: "link_obstacle.body",
+                    value: o.body as f64,
+                    expected: "a link with collision shapes",
+                })?;
+            let h = s.object().half_extents_m;
+            let shape = parry3d::shape::SharedShape::cuboid(h[0] as f32, h[1] as f32, h[2] as f32);
+            (o.face_x_m, Some((k, shape, arm.world_from_object(id)?)))
+        }
+        _ => (cell.stack_face_x_m, None),
     };
     let stack_x0 = match stack_id {
         Some(id) => Some(arm.world_from_object(id)?.translation.x),
@@ -325,7 +397,8 @@ pub fn run_trial(
     };
     let mut truth = Truth {
         record_wrench: stack.is_some(),
-        face_x_m: cell.stack_face_x_m,
+        face_x_m,
+        lead_link,
         prev_lead: None,
         t_ref: None,
         onset: None,
@@ -359,6 +432,17 @@ pub fn run_trial(
             trial_event["stack"] = json!(stack.name);
             trial_event["stack_mass_kg"] = json!(stack.mass_kg);
             trial_event["f_ref_n"] = json!(stack.target_resistance_n);
+        }
+        TrialKind::LinkContact { stack, speed_m_s } => {
+            trial_event["trial"] = json!("link_contact");
+            trial_event["speed_m_s"] = json!(speed_m_s);
+            trial_event["stack"] = json!(stack.name);
+            trial_event["stack_mass_kg"] = json!(stack.mass_kg);
+            trial_event["f_ref_n"] = json!(stack.target_resistance_n);
+            if let Some(o) = &obstacle {
+                trial_event["t_ref_link"] =
+                    json!(arm.plant().chain().links()[o.body].name().to_owned());
+            }
         }
         TrialKind::Broad { .. } => trial_event["trial"] = json!("broad"),
         TrialKind::Hold { .. } => trial_event["trial"] = json!("hold"),
@@ -442,6 +526,13 @@ pub fn run_trial(
         push_tracking_max_m: (truth.track_n > 0).then_some(truth.track_max),
         stack_travel_m,
         stack_max_tilt_rad: stack_id.map(|_| truth.stack_tilt_max),
+        link_contacts: arm
+            .world()
+            .truth()
+            .peak_link_force_n
+            .iter()
+            .map(|&(b, f)| (arm.plant().chain().links()[b].name().to_owned(), f))
+            .collect(),
         sdk_damping: matches!(arm.sdk_mode(), Some(SdkMode::Damping(_))),
         sdk_mode: arm.sdk_mode(),
     })

@@ -75,6 +75,22 @@ pub struct Workcell {
     pub command_lead_secs: f64,
     /// Seeds for the first inverse-kinematics solve (the arm's working posture).
     pub ik_seeds: Vec<Vec<f64>>,
+    /// Where the link-contact trials' box stands (`None`: the robot has none).
+    pub link_obstacle: Option<LinkObstacle>,
+}
+
+/// The box of the link-contact trials: it stands beside the push line, clear of the hand, where
+/// a link other than the end effector sweeps into it during the push.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinkObstacle {
+    /// The moving body (chain link index) whose leading face defines t_ref.
+    pub body: usize,
+    /// x of the box's −x face, m.
+    pub face_x_m: f64,
+    /// y of the box's centre, m.
+    pub centre_y_m: f64,
+    /// The box's height, m.
+    pub height_m: f64,
 }
 
 fn from_columns(x: Vector3, y: Vector3, z: Vector3) -> UnitQuaternion {
@@ -116,6 +132,7 @@ impl Workcell {
                         vec![0.0, 1.2, 0.6, -0.7, 0.0, 0.0],
                         vec![0.0, 1.5, 1.0, -0.9, 0.0, 0.0],
                     ],
+                    link_obstacle: None,
                 }
             }
             RobotKind::G1 => Self {
@@ -141,6 +158,15 @@ impl Workcell {
                     vec![0.1, -0.84, 0.71, -0.04, 0.63, -0.56, -0.55],
                     vec![0.2, 0.1, -0.3, 0.18, -0.03, -0.39, 0.38],
                 ],
+                // The forearm (elbow and wrist-roll links) sweeps 7–8 cm along +x during the
+                // push, 5–10 cm to the right of the hand: a 14 cm tall box there, its face on
+                // the table's near edge, is met by the wrist-roll link first, the elbow after.
+                link_obstacle: Some(LinkObstacle {
+                    body: 4,
+                    face_x_m: 0.13,
+                    centre_y_m: -0.32,
+                    height_m: 0.14,
+                }),
             },
         }
     }
@@ -212,6 +238,17 @@ impl Workcell {
             )
             .hold(0.4);
         path
+    }
+
+    /// Where the link-contact trials' `object` (a box of [`crate::paper_boxes`]) stands: its −x
+    /// face and centre at [`Workcell::link_obstacle`]'s, resting on the table (`None`: the
+    /// robot has no link-contact trial).
+    pub fn link_obstacle_pose(&self, object: &BookStack) -> Option<Isometry3> {
+        let o = self.link_obstacle.as_ref()?;
+        Some(object.resting_pose(
+            self.table_top_z_m(),
+            [o.face_x_m + object.footprint_m[0] / 2.0, o.centre_y_m],
+        ))
     }
 
     /// Where `stack` stands at the start of a contact trial: its −x face at

@@ -28,7 +28,7 @@ use rand::Rng;
 use crate::cup::tilt_rad;
 use crate::friction::{FrictionModel, ThermalDrift};
 use crate::motor::JointDrive;
-use crate::plant::{ArmPlant, ContactLoad};
+use crate::plant::{ArmPlant, ContactLoad, LinkLoad};
 use crate::rng::{Stream, stream_rng};
 use crate::sim_arm::{
     TipPayload, armature_kg_m2, load_friction_per_joint, lowest_link_z_at, plant_chain,
@@ -68,6 +68,26 @@ pub struct WorldConfig {
     pub load_friction: f64,
     /// Plant steps between two checks of the links' clearance (every controller cycle).
     pub link_check_every: u64,
+    /// Whether every moving link but the last (which carries the end effector) is in the
+    /// engine as a kinematic body with its URDF collision shapes (boxes, cylinders, capsules,
+    /// spheres; meshes are skipped): the engine's contacts on them act on the plant through
+    /// each link's Jacobian, and the ground truth records them.
+    pub link_colliders: bool,
+}
+
+/// Friction coefficient of the links' collision shapes (the end effector's default, an
+/// assumption: painted aluminium and plastic shells).
+pub const LINK_FRICTION: f64 = 0.5;
+
+/// The engine's contact on one link in the last step, for the ground truth.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkContact {
+    /// The moving body touched (index into the plant chain's links).
+    pub body: usize,
+    /// The engine's wrench on the link: world frame, torque about `point_m`.
+    pub wrench: ContactWrench,
+    /// The force-weighted contact point, world frame, m.
+    pub point_m: Vector3,
 }
 
 /// What the arm holds: the object's description (for when it is let go), its collision shape and
@@ -112,6 +132,11 @@ pub struct GroundTruth {
     pub watched: Vec<WatchedObject>,
     /// The object the last release put into the scene.
     pub released: Option<ObjectId>,
+    /// Time of the first contact of a link other than the end effector (with
+    /// [`WorldConfig::link_colliders`]), s.
+    pub first_link_contact_secs: Option<f64>,
+    /// Largest contact normal force on each link body ever touched, by chain link index, N.
+    pub peak_link_force_n: Vec<(usize, f64)>,
     window: VecDeque<f64>,
     window_sum_n: f64,
 }
@@ -156,6 +181,10 @@ pub struct ArmWorld {
     grasp: Option<Grasp>,
     truth: GroundTruth,
     window_steps: usize,
+    /// The chain link index of each link body in the scene.
+    link_bodies: Vec<usize>,
+    /// The engine's contacts on links in the last step.
+    link_contacts: Vec<LinkContact>,
 }
 
 impl ArmWorld {
@@ -209,6 +238,11 @@ impl ArmWorld {
         } else {
             TorsoSway::none()
         };
+        let link_bodies = if config.link_colliders {
+            add_link_bodies(&mut scene, &plant)?
+        } else {
+            Vec::new()
+        };
         let h_secs = config.scene.dt_secs;
         let window_steps = ((TRUTH_WINDOW_SECS / h_secs).round() as usize).max(1);
         let mut world = Self {
@@ -229,6 +263,8 @@ impl ArmWorld {
             grasp: None,
             truth: GroundTruth::default(),
             window_steps,
+            link_bodies,
+            link_contacts: Vec::new(),
             config,
         };
         world.track_clearance(true);
@@ -492,7 +528,13 @@ impl ArmWorld {
         self.steps += 1;
         let tip = self.plant.tip_pose();
         self.tip = tip;
-        self.scene.step_or_skip(&tip, self.config.skip_margin_m)?;
+        let link_poses: Vec<Isometry3> = self
+            .link_bodies
+            .iter()
+            .map(|&i| self.plant.link_pose(i))
+            .collect();
+        self.scene
+            .step_or_skip_with_links(&tip, &link_poses, self.config.skip_margin_m)?;
         self.contact = self.scene.ee_contact_wrench()?;
         self.load = if self.contact.n_points > 0 {
             self.contact_steps += 1;
@@ -500,6 +542,7 @@ impl ArmWorld {
         } else {
             ContactLoad::none()
         };
+        self.load.links = self.link_loads()?;
         let links = self
             .steps
             .is_multiple_of(self.config.link_check_every.max(1));
@@ -533,7 +576,62 @@ impl ArmWorld {
             },
             inertia_kg: inertia,
             point_in_tip_m: tip.inverse_transform_point(&p_world.into()).coords,
+            links: Vec::new(),
         })
+    }
+
+    /// The engine's contacts on the link bodies as loads on the plant (and, for the truth,
+    /// [`ArmWorld::link_contacts`]): each link's wrench about its force-weighted contact point
+    /// and the masses it pushes.
+    fn link_loads(&mut self) -> Result<Vec<LinkLoad>> {
+        self.link_contacts.clear();
+        let mut loads = Vec::new();
+        for (k, &body) in self.link_bodies.iter().enumerate() {
+            let contacts = self.scene.link_contacts(k)?;
+            if contacts.is_empty() {
+                continue;
+            }
+            let mut inertia = Matrix3::zeros();
+            let mut point = Vector3::zeros();
+            let mut weight = 0.0;
+            for c in &contacts {
+                if c.mass_kg.is_finite() {
+                    inertia += c.normal * c.normal.transpose() * c.mass_kg;
+                }
+                let w = c.normal_force_n.max(1e-9);
+                point += c.point_m * w;
+                weight += w;
+            }
+            let point_m = point / weight;
+            let wrench = self.scene.link_contact_wrench(k, &point_m)?;
+            if wrench.n_points == 0 {
+                continue;
+            }
+            self.link_contacts.push(LinkContact {
+                body,
+                wrench,
+                point_m,
+            });
+            loads.push(LinkLoad {
+                body,
+                force_n: wrench.force_n,
+                torque_nm: wrench.torque_nm,
+                point_m,
+                inertia_kg: inertia,
+            });
+        }
+        Ok(loads)
+    }
+
+    /// The engine's contacts on links other than the end effector in the last step.
+    pub fn link_contacts(&self) -> &[LinkContact] {
+        &self.link_contacts
+    }
+
+    /// The chain link index of each link body in the engine (empty without
+    /// [`WorldConfig::link_colliders`]).
+    pub fn link_bodies(&self) -> &[usize] {
+        &self.link_bodies
     }
 
     fn update_truth(&mut self) -> Result<()> {
@@ -541,12 +639,89 @@ impl ArmWorld {
         if self.truth.first_contact_secs.is_none() && f > TOUCH_N {
             self.truth.first_contact_secs = Some(self.t_secs());
         }
+        for c in &self.link_contacts {
+            let f = c.wrench.normal_force_n;
+            if f <= TOUCH_N {
+                continue;
+            }
+            if self.truth.first_link_contact_secs.is_none() {
+                self.truth.first_link_contact_secs = Some(self.steps as f64 * self.h_secs);
+            }
+            match self
+                .truth
+                .peak_link_force_n
+                .iter_mut()
+                .find(|(b, _)| *b == c.body)
+            {
+                Some((_, peak)) => *peak = peak.max(f),
+                None => self.truth.peak_link_force_n.push((c.body, f)),
+            }
+        }
         self.truth.add_force(f, self.window_steps);
         for w in &mut self.truth.watched {
             let tilt = tilt_rad(&self.scene.world_from_object(w.id)?);
             w.max_tilt_rad = w.max_tilt_rad.max(tilt);
         }
         Ok(())
+    }
+}
+
+/// Puts every moving link of the plant but the last (the end effector's carrier, modelled by
+/// [`EeShape`]) with collision shapes into the scene as a kinematic body; returns their chain
+/// link indices.
+fn add_link_bodies(scene: &mut Scene, plant: &ArmPlant) -> Result<Vec<usize>> {
+    let chain = plant.chain();
+    let n = chain.links().len();
+    let mut out = Vec::new();
+    for (i, link) in chain.links().iter().enumerate().take(n.saturating_sub(1)) {
+        let parts: Vec<(parry3d::math::Pose, SharedShape)> = link
+            .collisions()
+            .iter()
+            .filter_map(|c| {
+                urdf_shape(&c.geometry).map(|(along_z, shape)| {
+                    (crate::scene::to_pose(&(c.body_from_shape * along_z)), shape)
+                })
+            })
+            .collect();
+        if parts.is_empty() {
+            continue;
+        }
+        scene.add_link_body(
+            SharedShape::compound(parts),
+            LINK_FRICTION,
+            &plant.link_pose(i),
+        )?;
+        out.push(i);
+    }
+    Ok(out)
+}
+
+/// A URDF collision geometry as a parry shape, with the rotation that turns parry's y-axis
+/// cylinders and capsules onto the URDF's z axis (`None` for meshes).
+fn urdf_shape(g: &copre_robot::Geometry) -> Option<(Isometry3, SharedShape)> {
+    use copre_robot::Geometry;
+    let y_to_z = Isometry3::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);
+    match g {
+        Geometry::Box { size_m } => Some((
+            Isometry3::identity(),
+            SharedShape::cuboid(
+                (size_m.x / 2.0) as f32,
+                (size_m.y / 2.0) as f32,
+                (size_m.z / 2.0) as f32,
+            ),
+        )),
+        Geometry::Cylinder { radius_m, length_m } => Some((
+            y_to_z,
+            SharedShape::cylinder((length_m / 2.0) as f32, *radius_m as f32),
+        )),
+        Geometry::Capsule { radius_m, length_m } => Some((
+            y_to_z,
+            SharedShape::capsule_y((length_m / 2.0) as f32, *radius_m as f32),
+        )),
+        Geometry::Sphere { radius_m } => {
+            Some((Isometry3::identity(), SharedShape::ball(*radius_m as f32)))
+        }
+        _ => None,
     }
 }
 

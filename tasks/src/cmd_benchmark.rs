@@ -18,6 +18,7 @@ use std::time::Instant;
 use anyhow::Context as _;
 use clap::{Args, ValueEnum};
 use copre_detector::method::Method;
+use copre_detector::score::Aggregation;
 use copre_robot::recording::{RecordingMeta, RecordingWriter};
 use copre_sim::protocol::{
     Manifest, ManifestEntry, Profile, RecordConfig, Role, RunKind, prepare_output_dir, record,
@@ -123,6 +124,17 @@ impl BenchProfile {
         }
     }
 
+    /// Repeats per box and speed of the link-contact trials (robots with a link obstacle):
+    /// the quick profile pushes each box once at 0.04 m/s, the paper profile three times at
+    /// each of the protocol's speeds (as its contact trials).
+    pub fn link_repeats(self) -> (usize, &'static [f64]) {
+        match self {
+            Self::Tiny => (0, &[]),
+            Self::Quick => (1, &[0.04]),
+            Self::Paper => (3, &copre_sim::workcell::PUSH_SPEEDS_M_S),
+        }
+    }
+
     /// Repeats per stack of the unseen-speed trials.
     pub fn unseen_repeats(self) -> usize {
         match self {
@@ -210,6 +222,10 @@ pub struct ExtraTrials {
     /// and task-matched contact-free twins (role `heldout_task`).
     #[serde(default)]
     pub payload: Vec<ManifestEntry>,
+    /// The link-contact trials (role `contact`, each with its `contact_link`): a link other
+    /// than the end effector sweeps into a box.
+    #[serde(default)]
+    pub link: Vec<ManifestEntry>,
 }
 
 pub(crate) fn default_jobs() -> usize {
@@ -288,6 +304,7 @@ fn record_runs(
         let mut extra = std::collections::BTreeMap::new();
         let kind_name = match run.kind {
             TrialKind::Contact { .. } => "contact",
+            TrialKind::LinkContact { .. } => "link_contact",
             _ => "task_matched",
         };
         let role_name = match run.role {
@@ -327,7 +344,7 @@ fn record_runs(
             file: run.file.clone(),
             role: run.role,
             kind: match run.kind {
-                TrialKind::Contact { .. } => RunKind::Contact,
+                TrialKind::Contact { .. } | TrialKind::LinkContact { .. } => RunKind::Contact,
                 _ => RunKind::TaskMatched,
             },
             speed_m_s: Some(run.speed_m_s),
@@ -347,6 +364,11 @@ fn record_runs(
             min_table_clearance_m: rep.min_ee_clearance_m.min(rep.min_link_clearance_m),
             contact_steps: rep.contact_steps,
             payload_kg: run.payload.map(|p| p.mass_kg),
+            contact_link: rep
+                .link_contacts
+                .iter()
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(name, _)| name.clone()),
         })
     };
     std::thread::scope(|scope| {
@@ -451,6 +473,34 @@ fn payload_runs(
     runs
 }
 
+/// The link-contact trials: `repeats` per box and speed.
+fn link_runs(boxes: &[copre_sim::BookStack], repeats: usize, speeds: &[f64]) -> Vec<ExtraRun> {
+    let mut runs = Vec::new();
+    for &v in speeds {
+        for r in 0..repeats {
+            for b in boxes {
+                runs.push(ExtraRun {
+                    file: format!(
+                        "link_contact_{:04.0}g_v{:03.0}_r{r}.mcap",
+                        b.mass_kg * 1000.0,
+                        v * 1000.0
+                    ),
+                    role: Role::Contact,
+                    kind: TrialKind::LinkContact {
+                        stack: b.clone(),
+                        speed_m_s: v,
+                    },
+                    speed_m_s: v,
+                    stack: Some(b.clone()),
+                    repeat: r,
+                    payload: None,
+                });
+            }
+        }
+    }
+    runs
+}
+
 /// Records the profile's unseen-speed and payload-change runs into `dir` and lists them in
 /// `dir/extra_trials.json`.
 fn record_extra(
@@ -463,9 +513,19 @@ fn record_extra(
     let stacks = copre_sim::paper_stacks(scene.gravity_m_s2, scene.table_friction)?;
     let unseen = unseen_runs(&stacks, profile.unseen_repeats());
     let payload = payload_runs(&stacks, profile.payloads_kg(), profile.payload_repeats());
+    let link = match &copre_sim::workcell::Workcell::of(robot).link_obstacle {
+        Some(o) => {
+            let boxes =
+                copre_sim::paper_boxes(scene.gravity_m_s2, scene.table_friction, o.height_m)?;
+            let (repeats, speeds) = profile.link_repeats();
+            link_runs(&boxes, repeats, speeds)
+        }
+        None => Vec::new(),
+    };
     let extra = ExtraTrials {
         files: record_runs(robot, seed, &unseen, 100_000, "unseen-speed trial", dir)?,
         payload: record_runs(robot, seed, &payload, 200_000, "payload-change run", dir)?,
+        link: record_runs(robot, seed, &link, 300_000, "link-contact trial", dir)?,
     };
     let text = serde_json::to_string_pretty(&extra)?;
     crate::report::write_atomically(&dir.join(EXTRA_FILE), &(text + "\n"))?;
@@ -553,7 +613,7 @@ pub fn prepare_data(
     };
     let t1 = Instant::now();
     let extra = read_extra(&dir)?;
-    let dataset = Dataset::read(&dir, &extra.files, &extra.payload)?;
+    let dataset = Dataset::read(&dir, &extra.files, &extra.payload, &extra.link)?;
     if dataset.robot != robot {
         return Err(usage(anyhow::anyhow!(
             "{}: recorded for the {}, not the {}",
@@ -643,6 +703,21 @@ pub fn data_rows(ds: &Dataset) -> Vec<DataRow> {
             samples,
             secs,
             "evaluation only (unseen-speed recall)",
+        );
+    }
+    for (link, t) in &ds.link {
+        let (samples, secs) = ds.eval.get(&t.file).map_or((0, 0.0), |r| {
+            (
+                r.samples.len(),
+                r.samples.last().map_or(0.0, |s| s.state.t_secs),
+            )
+        });
+        add(
+            "extra".to_owned(),
+            format!("link contact ({link}) at {} m/s", t.speed_m_s),
+            samples,
+            secs,
+            "evaluation only (link-contact recall)",
         );
     }
     let payload_runs = ds
@@ -748,12 +823,61 @@ pub fn methods(profile: BenchProfile) -> Vec<Variant> {
              Jacobian fit; no training (not in the paper)",
         ),
     ];
-    all.into_iter()
+    let mut variants: Vec<Variant> = all
+        .into_iter()
         .filter(|(m, _)| {
             profile != BenchProfile::Tiny || matches!(m, Method::Copre | Method::Dynamics)
         })
         .map(|(m, d)| Variant::method(m, d))
-        .collect()
+        .collect();
+    // The joint-space scores (issue 16): the same trained models, other scores.
+    let rescored = [
+        (
+            Method::Copre,
+            Aggregation::Combined,
+            "CoPRE, combined score",
+            "CoPRE's predictor; score: the larger of ‖f̂‖ and the whitened joint-space norm, \
+             each divided by its 99th percentile on the training runs (contact at the tool or \
+             on any link, one threshold)",
+        ),
+        (
+            Method::Copre,
+            Aggregation::WhitenedNorm,
+            "CoPRE, joint-space score",
+            "CoPRE's predictor; score: the whitened joint-space norm ‖L⁻¹r‖ (Σ = LLᵀ the \
+             residual covariance on the training runs)",
+        ),
+        (
+            Method::Next,
+            Aggregation::WhitenedNorm,
+            "NEXT, joint-space score",
+            "NEXT's LSTM; score: the whitened joint-space norm instead of the L1 norm",
+        ),
+    ];
+    for (method, aggregation, label, description) in rescored {
+        let full = profile != BenchProfile::Tiny;
+        if !(full || aggregation == Aggregation::Combined) {
+            continue;
+        }
+        let mut v = Variant::method(method, description);
+        v.name = format!("{}-{}", method.name(), aggregation_key(aggregation));
+        v.label = label.to_owned();
+        v.aggregation = Some(aggregation);
+        variants.push(v);
+    }
+    variants
+}
+
+/// The short key of a score in variant and file names.
+fn aggregation_key(aggregation: Aggregation) -> &'static str {
+    match aggregation {
+        Aggregation::WeightedJacobian => "wjac",
+        Aggregation::UnweightedJacobian => "ujac",
+        Aggregation::StandardizedNorm => "stdnorm",
+        Aggregation::L1 => "l1",
+        Aggregation::WhitenedNorm => "joint",
+        Aggregation::Combined => "combined",
+    }
 }
 
 /// The profile's methods, or those of them named in `only`.
@@ -862,13 +986,14 @@ pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
     let ds = &prep.dataset;
     eprintln!(
         "data: {} training, {} validation, {} other runs, {} contact trials (+{} unseen-speed, \
-         +{} with a payload)",
+         +{} with a payload, +{} on a link other than the end effector)",
         ds.train.len(),
         ds.validation.len(),
         ds.eval.len(),
         ds.contact.len(),
         ds.unseen.len(),
-        ds.payload.len()
+        ds.payload.len(),
+        ds.link.len()
     );
     let budget = a.profile.budget();
     let (methods, train_secs, evaluate_secs) =

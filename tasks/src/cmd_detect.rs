@@ -72,6 +72,13 @@ pub struct TrainArgs {
     /// than 25 % is a warning.
     #[arg(long)]
     pub ignore_model_check: bool,
+    /// The score: `method` (the method's own: CoPRE's end-effector force ‖f̂‖, NEXT's L1 norm,
+    /// …), `joint` (the whitened joint-space norm: residuals divided by their contact-free
+    /// covariance, which also sees contact on links other than the tool) or `combined` (the
+    /// larger of ‖f̂‖ and the joint-space norm, each relative to its training 99th percentile).
+    /// The joint-space statistics are fitted on the training runs.
+    #[arg(long, default_value = "method", value_parser = ["method", "joint", "combined"])]
+    pub score: String,
 }
 
 /// Arguments of `copre calibrate`.
@@ -364,6 +371,17 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
     bar.finish_and_clear();
     let mut artifact = artifact;
     artifact.config.allow_nonphysical_urdf = a.allow_nonphysical;
+    let score = match a.score.as_str() {
+        "joint" => Some(copre_detector::score::Aggregation::WhitenedNorm),
+        "combined" => Some(copre_detector::score::Aggregation::Combined),
+        _ => None,
+    };
+    if let Some(aggregation) = score {
+        let runs: Vec<&RunData> = train_runs.iter().collect();
+        artifact
+            .set_aggregation(&chain, aggregation, &runs)
+            .map_err(usage)?;
+    }
     let s = artifact.config.training.clone();
     artifact
         .save(&a.out)
@@ -392,6 +410,17 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
             started.elapsed().as_secs_f64(),
             s.best_val_loss
         );
+    }
+    let c = &artifact.config;
+    match &c.residual.joint_space {
+        Some(js) if c.aggregation == copre_detector::score::Aggregation::Combined => println!(
+            "score: {}; 99th percentiles on the training runs: ‖f̂‖ {:.3} N, joint-space norm \
+             {:.2}",
+            c.aggregation.name(),
+            js.force_scale_n,
+            js.whitened_scale
+        ),
+        _ => println!("score: {}", c.aggregation.name()),
     }
     println!("model written to {} (not calibrated yet)", a.out.display());
     Ok(ExitCode::SUCCESS)

@@ -412,6 +412,9 @@ fn evaluate_logs(
     Ok(e)
 }
 
+/// Trained models by model key and seed, shared by the variants that score one model.
+type ModelCache = std::collections::BTreeMap<(String, u64), crate::report::harness::Trained>;
+
 /// Trains, calibrates and evaluates one method over its seeds; also returns its last seed's
 /// evaluation (for the labels' counts, which no method changes).
 ///
@@ -423,6 +426,7 @@ fn run_method(
     s: &LogBenchSettings,
     budget: crate::report::harness::TrainBudget,
     (vi, v): (usize, &crate::report::harness::Variant),
+    models: &mut ModelCache,
 ) -> anyhow::Result<(LogMethodResult, Option<SeedLogEval>)> {
     let seeds: Vec<u64> = if v.model.method.is_seeded() {
         s.seeds.clone()
@@ -455,20 +459,36 @@ fn run_method(
             si + 1,
             seeds.len()
         );
-        let mut trained = train_on(
-            &d.train,
-            &d.validation,
-            chain,
-            &v.model,
-            seed,
-            budget,
-            &step,
-            crate::report::harness::JobSlot::default(),
-        )?;
+        // Variants that share a model (the same method scored another way) train it once.
+        let key = (v.model.key(), seed);
+        if !models.contains_key(&key) {
+            let trained = train_on(
+                &d.train,
+                &d.validation,
+                chain,
+                &v.model,
+                seed,
+                budget,
+                &step,
+                crate::report::harness::JobSlot::default(),
+            )?;
+            models.insert(key.clone(), trained);
+        }
+        let Some(trained) = models.get(&key) else {
+            anyhow::bail!("the model of {} (seed {seed}) was not trained", v.label);
+        };
         if v.model.method.is_seeded() {
             r.training.push(trained.info.clone());
         }
-        let artifact = &mut trained.artifact;
+        let mut artifact = trained.artifact.clone();
+        if let Some(aggregation) = v.aggregation {
+            // The joint-space statistics come from the training logs, as b and σ do.
+            let runs: Vec<&RunData> = d.train.iter().collect();
+            artifact
+                .set_aggregation(chain, aggregation, &runs)
+                .with_context(|| format!("fitting the {}", aggregation.name()))?;
+        }
+        let artifact = &mut artifact;
         let mut sets: Vec<(String, Vec<&RunData>)> = Vec::new();
         for run in &d.calibration {
             let name = run.kind.clone().unwrap_or_else(|| "all".to_owned());
@@ -586,8 +606,9 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
     let mut k_rule = 3;
     // The labels' blips and short events: the same for every method (one K for all).
     let (mut label_blips, mut events_shorter_than_k) = (0, 0);
+    let mut models = ModelCache::new();
     for (vi, v) in s.variants.iter().enumerate() {
-        let (r, last) = run_method(&d, &chain, s, budget, (vi, v))?;
+        let (r, last) = run_method(&d, &chain, s, budget, (vi, v), &mut models)?;
         if let Some(e) = last {
             k_rule = e.k;
             (label_blips, events_shorter_than_k) = (e.blips, e.shorter_than_k);

@@ -1,6 +1,6 @@
 //! The viewer layout sent with every recording.
 
-use rerun::blueprint::{
+use crate::rr::blueprint::{
     Blueprint, Horizontal, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
 };
 

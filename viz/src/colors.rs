@@ -1,6 +1,6 @@
 //! Colour maps: obstruction probability and candidate rank.
 
-use rerun::Color;
+use crate::rr::Color;
 
 /// A colour for an obstruction probability in [0, 1]: blue (free) through yellow to red
 /// (obstructed), with opacity rising with the probability so free cells fade out.

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 pub enum Error {
     /// The Rerun SDK refused to log or to open a sink.
     #[error("rerun: {0}")]
-    Rerun(#[from] rerun::RecordingStreamError),
+    Rerun(#[from] crate::rr::RecordingStreamError),
     /// The recording file could not be created.
     #[error("cannot write the Rerun recording {path}: {message}")]
     File {

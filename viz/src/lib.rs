@@ -22,6 +22,7 @@ mod colors;
 mod error;
 pub mod paths;
 mod recorder;
+mod rr;
 mod shapes;
 
 pub use self::blueprint::default_blueprint;
@@ -31,4 +32,4 @@ pub use self::recorder::{BeliefCell, CandidateMark, EpisodeRecorder};
 pub use self::shapes::{ObjectShape, object_shape_of};
 
 /// The memory sink's storage (re-exported so callers need not depend on rerun to read it).
-pub use rerun::sink::MemorySinkStorage;
+pub use crate::rr::sink::MemorySinkStorage;

@@ -4,12 +4,12 @@ use std::path::Path;
 
 use copre_robot::Chain;
 use copre_robot::math::{Isometry3, Vector3};
-use rerun::{
+
+use crate::rr::{
     Arrows3D, Boxes3D, Color, FillMode, LineStrips3D, Points3D, RecordingStream,
     RecordingStreamBuilder, Scalars, SeriesLines, TextLog, TextLogLevel, Transform3D,
     ViewCoordinates,
 };
-
 use crate::shapes::{ObjectShape, log_shape, object_shape_of};
 use crate::{Error, Result, default_blueprint, paths, probability_color, rank_color};
 
@@ -56,7 +56,7 @@ fn transform_of(iso: &Isometry3) -> Transform3D {
     let q = iso.rotation.quaternion();
     Transform3D::from_translation_rotation(
         arr(&iso.translation.vector),
-        rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]),
+        crate::rr::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]),
     )
 }
 
@@ -116,7 +116,7 @@ impl EpisodeRecorder {
     /// [`Error::Rerun`] when the SDK cannot open the sink.
     pub fn in_memory(
         application_id: &'static str,
-    ) -> Result<(Self, rerun::sink::MemorySinkStorage)> {
+    ) -> Result<(Self, crate::rr::sink::MemorySinkStorage)> {
         let (rec, storage) = RecordingStreamBuilder::new(application_id).memory()?;
         Ok((Self::from_stream(rec)?, storage))
     }
@@ -127,7 +127,7 @@ impl EpisodeRecorder {
     /// # Errors
     /// [`Error::Rerun`] when logging fails.
     pub fn from_stream(rec: RecordingStream) -> Result<Self> {
-        default_blueprint().send(&rec, rerun::blueprint::BlueprintActivation::default())?;
+        default_blueprint().send(&rec, crate::rr::blueprint::BlueprintActivation::default())?;
         rec.log_static(paths::WORLD, &ViewCoordinates::RIGHT_HAND_Z_UP())?;
         rec.log_static(
             paths::DETECTOR_SCORE,

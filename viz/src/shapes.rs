@@ -1,8 +1,8 @@
 //! Convex shapes as Rerun archetypes: boxes, cylinders, capsules and spheres, each centred on its
 //! entity's origin, cylinders and capsules along the entity's z (the URDF convention).
 
+use crate::rr::{Boxes3D, Capsules3D, Color, Cylinders3D, Ellipsoids3D, FillMode, RecordingStream};
 use copre_robot::Geometry;
-use rerun::{Boxes3D, Capsules3D, Color, Cylinders3D, Ellipsoids3D, FillMode, RecordingStream};
 
 /// A shape to draw, sizes in metres, centred on its frame's origin.
 #[derive(Clone, Debug, PartialEq)]
@@ -64,7 +64,7 @@ pub(crate) fn log_shape(
     is_static: bool,
 ) -> crate::Result<()> {
     let f = |v: f64| v as f32;
-    let log = |a: &dyn rerun::AsComponents| {
+    let log = |a: &dyn crate::rr::AsComponents| {
         if is_static {
             rec.log_static(path, a)
         } else {

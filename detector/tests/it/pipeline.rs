@@ -394,3 +394,55 @@ fn a_temporal_filter_is_fitted_saved_and_streams_like_the_batch_across_faults() 
             .is_err()
     );
 }
+
+#[test]
+fn the_joint_space_scores_are_fitted_saved_checked_and_see_a_torque_the_tool_force_cannot() {
+    use copre_detector::score::Aggregation;
+    let f = fixture();
+    let train: Vec<&RunData> = vec![&f.calibration];
+    for aggregation in [Aggregation::WhitenedNorm, Aggregation::Combined] {
+        let mut a = f.artifact.clone();
+        a.set_aggregation(&f.chain, aggregation, &train).unwrap();
+        assert!(a.config.calibration.is_none(), "γ was in another unit");
+        let js = a.config.residual.joint_space.clone().unwrap();
+        assert!(js.is_valid(f.chain.dof()));
+        // On the runs it was fitted on, 1 % of the combined score's components exceed 1.
+        let out = evaluate_run(&a, &f.chain, &f.calibration.samples).unwrap();
+        let scores: Vec<f64> = out.iter().filter_map(|o| o.score).collect();
+        assert!(scores.iter().all(|s| s.is_finite() && *s >= 0.0));
+        if aggregation == Aggregation::Combined {
+            let above = scores.iter().filter(|s| **s > 1.0).count() as f64;
+            let frac = above / scores.len() as f64;
+            assert!(frac > 0.005 && frac < 0.03, "{frac}");
+            assert!(out.iter().any(|o| o.force_world_n.is_some()));
+        }
+        a.calibrate(
+            &f.chain,
+            &[("all".into(), vec![&f.calibration])],
+            CalibrationRule::ZeroAlarm,
+        )
+        .unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        a.save(dir.path()).unwrap();
+        let back = ModelArtifact::load(dir.path()).unwrap();
+        assert_eq!(back.config, a.config);
+
+        // A torque on the first joint alone, as a push on the first link gives.
+        let mut pushed = synthetic_run(4, 300);
+        for s in &mut pushed[150..] {
+            s.state.tau_nm[0] += 3.0;
+        }
+        let out = evaluate_run(&back, &f.chain, &pushed).unwrap();
+        assert!(out[..150].iter().all(|o| o.decision != Decision::Contact));
+        assert!(out[160..].iter().any(|o| o.decision == Decision::Contact));
+
+        // A model without its covariance is refused when read, naming the field.
+        let mut text = std::fs::read_to_string(dir.path().join("config.json")).unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v["residual"].as_object_mut().unwrap().remove("joint_space");
+        text = serde_json::to_string(&v).unwrap();
+        std::fs::write(dir.path().join("config.json"), text).unwrap();
+        let err = ModelArtifact::load(dir.path()).unwrap_err().to_string();
+        assert!(err.contains("residual.joint_space"), "{err}");
+    }
+}

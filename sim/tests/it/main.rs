@@ -7,6 +7,7 @@ use nalgebra::Isometry3;
 mod arm;
 mod arx_driver;
 mod determinism;
+mod link_contact;
 mod protocol;
 
 /// A stack placed on the table stays put for 1 s: it moves < 0.1 mm horizontally, settles into

@@ -66,6 +66,68 @@ fn levels(methods: &[MethodResult]) -> Vec<f64> {
     v
 }
 
+/// Appends the link-contact table (nothing without link-contact trials).
+fn link_table(s: &mut String, r: &Results) {
+    let rows: Vec<(&MethodResult, &crate::report::results::CalibrationResult)> = r
+        .methods
+        .iter()
+        .flat_map(|m| m.calibrations.iter().map(move |c| (m, c)))
+        .filter(|(_, c)| c.ground_truth.link.is_some())
+        .collect();
+    let Some(first) = rows.first().and_then(|(_, c)| c.ground_truth.link.as_ref()) else {
+        return;
+    };
+    let _ = writeln!(s, "### Contact on a link other than the end effector\n");
+    let links: Vec<String> = first
+        .links
+        .iter()
+        .map(|(name, n)| format!("{name} ({n})"))
+        .collect();
+    let _ = writeln!(
+        s,
+        "The forearm sweeps into a box beside the push line, clear of the hand: the engine's \
+         contacts on the links act on the arm through each link's Jacobian. The boxes have the \
+         stacks' masses and sliding resistances; t_ref is the first plant step at which the \
+         link's shape reaches the box's initial volume, and the window is the protocol's. The \
+         link that pressed hardest, with its trials: {}. Thresholds as calibrated above (the \
+         same γ as every other table).\n",
+        links.join(", ")
+    );
+    let levels: Vec<f64> = first.rates.iter().map(|x| x.level).collect();
+    let head: String = levels.iter().map(|l| format!(" {l} N |")).collect();
+    let rule: String = levels.iter().map(|_| "---:|").collect();
+    let _ = writeln!(
+        s,
+        "| method | calibration | recall (%) | 95 % CI (%) |{head} latency (ms) |\n\
+         |---|---|---:|---:|{rule}---:|"
+    );
+    for (m, c) in rows {
+        let Some(l) = &c.ground_truth.link else {
+            continue;
+        };
+        let rates: String = levels
+            .iter()
+            .map(|lv| {
+                l.rates
+                    .iter()
+                    .find(|x| x.level == *lv)
+                    .map_or(" – |".to_owned(), |x| format!(" {} |", pct1(x.rate)))
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {}–{} |{rates} {} |",
+            m.label,
+            c.name,
+            pct1(l.recall.recall),
+            pct1(l.recall.lo),
+            pct1(l.recall.hi),
+            opt1(l.latency_ms.median)
+        );
+    }
+    let _ = writeln!(s);
+}
+
 /// Appends the table of the data's roles, kinds, sizes and uses.
 pub fn data_table(s: &mut String, rows: &[crate::report::results::DataRow]) {
     let _ = writeln!(
@@ -471,6 +533,8 @@ pub fn render(r: &Results) -> String {
         }
         let _ = writeln!(s);
     }
+
+    link_table(&mut s, r);
 
     let _ = writeln!(s, "## Thresholds\n");
     let _ = writeln!(

@@ -192,6 +192,22 @@ pub struct GroundTruthResult {
     /// Under a payload change, per payload (empty when none were recorded).
     #[serde(default)]
     pub payload: Vec<PayloadResult>,
+    /// Contact on a link other than the end effector (`None` when none were recorded).
+    #[serde(default)]
+    pub link: Option<LinkResult>,
+}
+
+/// Detection of contact on a link other than the end effector, at the calibration's γ.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct LinkResult {
+    /// Recall over the link-contact trials with its bootstrap interval.
+    pub recall: RecallCi,
+    /// Detection rate per reference sliding resistance of the box.
+    pub rates: Vec<LevelRate>,
+    /// Latency of the detections from the first engine contact, ms.
+    pub latency_ms: Summary,
+    /// The links that pressed hardest, with their trial counts.
+    pub links: Vec<(String, usize)>,
 }
 
 /// Detection with a payload in the gripper that no model was trained or calibrated with.

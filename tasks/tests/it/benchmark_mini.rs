@@ -127,7 +127,11 @@ fn check_report(out: &Path) -> Value {
         .iter()
         .map(|m| m["label"].as_str().unwrap())
         .collect();
-    assert_eq!(labels, ["CoPRE", "Dynamics baseline"]);
+    // The methods, then CoPRE's predictor under the combined score (the same trained model).
+    assert_eq!(
+        labels,
+        ["CoPRE", "Dynamics baseline", "CoPRE, combined score"]
+    );
     let ops = section(&report, "## Operating characteristics");
     for m in methods {
         let label = m["label"].as_str().unwrap();
@@ -244,12 +248,21 @@ fn check_report(out: &Path) -> Value {
             assert!(report.contains(&format!("]({plot})")), "{plot} not linked");
             check_png(&out.join(plot));
         }
-        // Both the CoPRE and the dynamics baseline score an equivalent force, in N, and the
-        // thresholds table says so.
-        assert_eq!(m["score_unit"], "N", "{label}");
+        // CoPRE and the dynamics baseline score an equivalent force, in N, the combined score
+        // is dimensionless, and the thresholds table says so.
+        let unit = if label == "CoPRE, combined score" {
+            "1"
+        } else {
+            "N"
+        };
+        assert_eq!(m["score_unit"], unit, "{label}");
         let g0 = &g[0];
         let cells = row(section(&report, "## Thresholds"), &[label, "7", "–"]);
-        assert_eq!(cells[0], format!("{:.4} N", f(&g0["gamma_t"])));
+        let shown = match unit {
+            "1" => format!("{:.4}", f(&g0["gamma_t"])),
+            _ => format!("{:.4} {unit}", f(&g0["gamma_t"])),
+        };
+        assert_eq!(cells[0], shown, "{label}");
         // The traces: one contact trial per stack, with the thresholds of the seed.
         let traces = m["traces"].as_array().unwrap();
         assert_eq!(traces.len(), 5, "one trace per stack");

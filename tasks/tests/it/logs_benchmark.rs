@@ -133,7 +133,18 @@ fn benchmark_runs_on_imported_logs_from_a_user_manifest() {
     }
     assert_eq!(events, contact_files.len());
     let methods = results["methods"].as_array().unwrap();
-    assert_eq!(methods.len(), 2);
+    let labels: Vec<&str> = methods
+        .iter()
+        .map(|m| m["label"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        labels,
+        ["CoPRE", "Dynamics baseline", "CoPRE, combined score"]
+    );
+    // The combined score scores CoPRE's trained model (trained once) in its own unit.
+    assert_eq!(methods[2]["score_unit"], "1");
+    assert_eq!(methods[0]["training"], methods[2]["training"]);
+    assert_ne!(methods[0]["gammas"], methods[2]["gammas"]);
     for m in methods {
         let label = m["label"].as_str().unwrap();
         let line = report

@@ -7,7 +7,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use copre_robot::math::{Isometry3, Vector3};
 use copre_robot::models::arx_l5;
 use copre_viz::{BeliefCell, CandidateMark, EpisodeRecorder, ObjectShape, paths};
-use rerun::log::{Chunk, LogMsg};
+use re_sdk::log::{Chunk, LogMsg};
 
 /// Logs a short episode: the ARX moving, a cup, a few belief cells, two candidates, a contact
 /// and the detector's score.
@@ -84,7 +84,7 @@ fn a_short_episode_has_every_entity_and_both_timelines() {
     for msg in &msgs {
         if let LogMsg::ArrowMsg(store, arrow) = msg {
             let chunk = Chunk::from_arrow_msg(arrow).unwrap();
-            if store.kind() == rerun::StoreKind::Blueprint {
+            if store.kind() == re_sdk::StoreKind::Blueprint {
                 blueprint_chunks += 1;
                 continue;
             }

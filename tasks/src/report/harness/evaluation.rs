@@ -70,6 +70,8 @@ pub enum TrialSet {
     UnseenSpeed,
     /// With a payload of this mass (kg) that no model knows about.
     Payload(f64),
+    /// A link other than the end effector meets the obstacle.
+    Link,
 }
 
 /// One evaluation of one trial.
@@ -262,7 +264,8 @@ pub fn evaluate_seed(
                 .iter()
                 .map(|&i| (TrialSet::Protocol, &ds.contact[i]))
                 .chain(ds.unseen.iter().map(|t| (TrialSet::UnseenSpeed, t)))
-                .chain(ds.payload.iter().map(|(kg, t)| (TrialSet::Payload(*kg), t)));
+                .chain(ds.payload.iter().map(|(kg, t)| (TrialSet::Payload(*kg), t)))
+                .chain(ds.link.iter().map(|(_, t)| (TrialSet::Link, t)));
             for (set, t) in trials {
                 if let Some(s) = scored.get(&t.file) {
                     let window = ds.window(t, g1_secs);

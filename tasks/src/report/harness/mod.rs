@@ -44,18 +44,13 @@ pub const PLOT_RANGE_SECS: (f64, f64) = (-1.0, 2.0);
 /// The score-trace plots show from this long before t_ref to this long after the push end, s.
 pub const TRACE_MARGIN_SECS: (f64, f64) = (2.0, 1.0);
 
-/// The unit of a score (and of its threshold γ): `N` for the Jacobian fits' ‖f̂‖, `N·m` for
-/// the L1 norm of the torque residual, `1` for the standardised residual norm and for the
+/// The unit of a score (and of its threshold γ): [`Aggregation::unit`], and `1` for the
 /// temporal filters' evidence (divided by its 99th percentile on training data).
 pub fn score_unit(aggregation: Aggregation, temporal: Option<TemporalFilter>) -> &'static str {
     if temporal.is_some_and(|f| f != TemporalFilter::Instantaneous) {
         return "1";
     }
-    match aggregation {
-        Aggregation::WeightedJacobian | Aggregation::UnweightedJacobian => "N",
-        Aggregation::L1 => "N·m",
-        Aggregation::StandardizedNorm => "1",
-    }
+    aggregation.unit()
 }
 
 /// The contact trials whose raw scores the trace plots show: at [`PLOT_SPEED_M_S`], the first
@@ -158,6 +153,9 @@ pub struct Dataset {
     pub payload: Vec<(f64, ContactTrial)>,
     /// Task-matched contact-free runs with such a payload, and its mass, kg (their FA_t).
     pub payload_free: Vec<(f64, String)>,
+    /// Contact trials in which a link other than the end effector meets a box (evaluated in
+    /// every split), each with that link's name.
+    pub link: Vec<(String, ContactTrial)>,
     /// The calibration splits.
     pub splits: Vec<Split>,
     /// The nominal chain.
@@ -187,8 +185,9 @@ fn trial_of(dir: &Path, e: &ManifestEntry) -> anyhow::Result<ContactTrial> {
 }
 
 impl Dataset {
-    /// Reads the protocol in `dir`, the unseen-speed trials listed in `extra` and the
-    /// payload-change runs listed in `payload` (manifest entries of files in `dir`).
+    /// Reads the protocol in `dir`, the unseen-speed trials listed in `extra`, the
+    /// payload-change runs listed in `payload` and the link-contact trials listed in `link`
+    /// (manifest entries of files in `dir`).
     ///
     /// # Errors
     /// A usage error naming the file for a missing or malformed manifest or recording.
@@ -196,6 +195,7 @@ impl Dataset {
         dir: &Path,
         extra: &[ManifestEntry],
         payload: &[ManifestEntry],
+        link: &[ManifestEntry],
     ) -> anyhow::Result<Self> {
         let manifest = Manifest::read(dir).map_err(crate::usage)?;
         let robot = copre_sim::protocol::robot_from_name(&manifest.robot).ok_or_else(|| {
@@ -258,6 +258,16 @@ impl Dataset {
             } else {
                 payload_free.push((kg, e.file.clone()));
             }
+        }
+        let mut link_trials = Vec::new();
+        for e in link {
+            eval.insert(e.file.clone(), read(e)?);
+            let gt = read_ground_truth(&dir.join(&e.file)).map_err(crate::usage)?;
+            truth.insert(e.file.clone(), gt);
+            let mut t = trial_of(dir, e)?;
+            t.fold = None;
+            let name = e.contact_link.clone().unwrap_or_else(|| "none".to_owned());
+            link_trials.push((name, t));
         }
         let files = |pred: &dyn Fn(&ManifestEntry) -> bool| -> Vec<String> {
             manifest
@@ -339,6 +349,7 @@ impl Dataset {
             unseen,
             payload: payload_trials,
             payload_free,
+            link: link_trials,
             splits,
             chain,
         })
@@ -505,17 +516,20 @@ pub fn run_variants(
             let t0 = Instant::now();
             let aggregation = v.aggregation.unwrap_or(trained.artifact.config.aggregation);
             unit = score_unit(aggregation, v.temporal);
-            let scored = match v.temporal {
-                Some(filter) => {
-                    // The filter's normalisation comes from the training runs, as the paper's.
-                    let mut a = trained.artifact.clone();
-                    a.config.aggregation = aggregation;
-                    let runs: Vec<&RunData> = ds.train.iter().collect();
+            let scored = if v.temporal.is_some() || aggregation.needs_joint_space() {
+                // The filter's normalisation and the joint-space statistics come from the
+                // training runs, as b and σ do.
+                let mut a = trained.artifact.clone();
+                let runs: Vec<&RunData> = ds.train.iter().collect();
+                a.set_aggregation(&ds.chain, aggregation, &runs)
+                    .with_context(|| format!("fitting the {}", aggregation.name()))?;
+                if let Some(filter) = v.temporal {
                     a.set_temporal_filter(&ds.chain, filter, &runs)
                         .with_context(|| format!("fitting the {} filter", filter.name()))?;
-                    score_all(ds, &a, aggregation)?
                 }
-                None => score_all(ds, &trained.artifact, aggregation)?,
+                score_all(ds, &a, aggregation)?
+            } else {
+                score_all(ds, &trained.artifact, aggregation)?
             };
             let confirm = trained.artifact.config.confirm;
             per_seed.push(evaluate_seed(ds, &scored, v, seed, confirm));

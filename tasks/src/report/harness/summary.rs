@@ -4,8 +4,8 @@ use copre_detector::metrics::{TrialOutcome, detection_rates, f90, recall_with_ci
 use copre_detector::operating::{OperatingPoint, REPORTED_BUDGETS, recall_at};
 
 use crate::report::results::{
-    CalibrationResult, Curve, GammaRecord, GroundTruthResult, MethodResult, OperatingSummary,
-    PayloadResult, PredictedFa, Summary, TrainInfo,
+    CalibrationResult, Curve, GammaRecord, GroundTruthResult, LinkResult, MethodResult,
+    OperatingSummary, PayloadResult, PredictedFa, Summary, TrainInfo,
 };
 
 use super::evaluation::payload_masses;
@@ -135,6 +135,7 @@ pub fn summarise(
             .map(|e| e.outcome.clone())
             .collect();
         let ground_truth = GroundTruthResult {
+            link: link_result(ds, &evals),
             latency_ms: Summary::of(&vals(&|e| e.latency_secs.map(|s| s * 1e3))),
             force_at_detection_n: Summary::of(&vals(&|e| e.true_force_n)),
             angle_deg: Summary::of(&vals(&|e| e.angle_deg)),
@@ -242,4 +243,30 @@ pub fn summarise(
         trace_plot: None,
         operating: Some(operating),
     }
+}
+
+/// The link-contact trials' detection at one calibration (`None` without such trials).
+fn link_result(ds: &Dataset, evals: &[&Evaluation]) -> Option<LinkResult> {
+    let link: Vec<&&Evaluation> = evals.iter().filter(|e| e.set == TrialSet::Link).collect();
+    if link.is_empty() {
+        return None;
+    }
+    let outcomes: Vec<TrialOutcome> = link.iter().map(|e| e.outcome.clone()).collect();
+    let latency: Vec<f64> = link
+        .iter()
+        .filter_map(|e| e.latency_secs.map(|s| s * 1e3))
+        .collect();
+    let mut links: Vec<(String, usize)> = Vec::new();
+    for (name, _) in &ds.link {
+        match links.iter_mut().find(|(n, _)| n == name) {
+            Some((_, c)) => *c += 1,
+            None => links.push((name.clone(), 1)),
+        }
+    }
+    Some(LinkResult {
+        recall: recall_with_ci(&outcomes, BOOTSTRAP_RESAMPLES, 0.95, BOOTSTRAP_SEED),
+        rates: detection_rates(&outcomes),
+        latency_ms: Summary::of(&latency),
+        links,
+    })
 }
