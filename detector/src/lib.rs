@@ -20,6 +20,7 @@ pub mod data;
 pub mod dataset;
 pub mod fa_prediction;
 pub mod families;
+pub mod isolate;
 pub mod limits;
 pub mod method;
 pub mod method_predictor;

@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use anyhow::Context as _;
 use clap::Args;
+use copre_detector::TorquePredictor as _;
 use copre_detector::calibrate::CalibrationRule;
 use copre_detector::dataset::{RunData, resolve_inputs, split_by_file};
 use copre_detector::fa_prediction::FaPrediction;
@@ -617,6 +618,21 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
     let events = merge_events(&stretches, a.merge_secs);
     for e in &events {
         let f = e.force_n;
+        let link = likely_link_at(&artifact, &chain, &run.samples, e.start_secs)
+            .map(|l| {
+                let (what, at) = if l.body + 1 == chain.dof() {
+                    (format!("the end effector ({})", l.link), "the tool")
+                } else {
+                    (l.link.clone(), "its middle")
+                };
+                format!(
+                    "; likely on {what} (a force of {:.2} N at {at} explains {:.0} % of the \
+                     weighted residual at the confirmation)",
+                    l.force_n.norm(),
+                    100.0 * l.explained
+                )
+            })
+            .unwrap_or_default();
         let merged = if e.parts > 1 {
             format!(
                 "; {} confirmations merged (the score dipped below γ for at most {:.2} s)",
@@ -629,7 +645,7 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
             e.start_secs,
             format!(
                 "contact {:.3} s – {:.3} s ({:.2} s): peak score {} = {:.2} × γ, f̂ at the peak \
-                 ({:.2}, {:.2}, {:.2}) N{merged}",
+                 ({:.2}, {:.2}, {:.2}) N{link}{merged}",
                 e.start_secs,
                 e.end_secs,
                 e.end_secs - e.start_secs,
@@ -658,6 +674,44 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
         println!("wrote {}", out.display());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The link whose force best explains the residual at the first sample at or after `t_secs`
+/// ([`copre_detector::isolate::likely_link`]), from the model's prediction over the window ending
+/// there; `None` before a full window.
+fn likely_link_at(
+    artifact: &ModelArtifact,
+    chain: &copre_robot::Chain,
+    samples: &[copre_robot::Sample],
+    t_secs: f64,
+) -> Option<copre_detector::isolate::LinkFit> {
+    let span = artifact.config.window.span();
+    let i = samples.partition_point(|s| s.state.t_secs < t_secs);
+    if i >= samples.len() || i + 1 < span {
+        return None;
+    }
+    let tau_hat = artifact
+        .predictor
+        .predict_torque_batch(samples, &[i])
+        .ok()?
+        .pop()?;
+    let s = &samples[i];
+    let stats = &artifact.config.residual;
+    let r: Vec<f64> = s
+        .state
+        .tau_nm
+        .iter()
+        .zip(&tau_hat)
+        .zip(&stats.bias_nm)
+        .map(|((m, e), b)| m - e - b)
+        .collect();
+    copre_detector::isolate::likely_link(
+        chain,
+        &s.state.q_rad,
+        &r,
+        &stats.sigma_nm,
+        artifact.config.damping,
+    )
 }
 
 /// One contact event of `copre detect`: confirmed stretches less than the merge gap apart.

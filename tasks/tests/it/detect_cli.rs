@@ -167,6 +167,8 @@ fn train_calibrate_detect_round_trip() {
     );
     for line in stdout.lines().filter(|l| l.starts_with("contact ")) {
         assert!(line.contains(" N = ") && line.contains("× γ"), "{line}");
+        // Each event names the link whose force explains the residual best.
+        assert!(line.contains("; likely on "), "{line}");
     }
     let scores = read_float64_array(&written, "/copre/score").unwrap();
     assert_eq!(scores.len(), 300);
