@@ -536,17 +536,46 @@ pub fn run_residuals(
     Ok(ends
         .into_iter()
         .zip(preds)
-        .map(|(i, tau_hat)| {
-            let tau = &samples[i].state.tau_nm;
-            let r = tau
-                .iter()
-                .zip(&tau_hat)
-                .zip(bias)
-                .map(|((m, e), b)| m - e - b)
-                .collect();
-            (i, r)
-        })
+        .map(|(i, tau_hat)| (i, bias_corrected(&samples[i].state.tau_nm, &tau_hat, bias)))
         .collect())
+}
+
+/// The bias-corrected residual `τ − τ̂ − b` at sample `i`, predicted from the L + H samples
+/// ending there; `None` before a full window. The window is not gated: call it for samples the
+/// detector scored.
+///
+/// # Errors
+/// Engine errors.
+pub fn residual_at(
+    artifact: &ModelArtifact,
+    samples: &[Sample],
+    i: usize,
+) -> Result<Option<Vec<f64>>> {
+    if i >= samples.len() || i + 1 < artifact.config.window.span() {
+        return Ok(None);
+    }
+    let Some(tau_hat) = artifact
+        .predictor
+        .predict_torque_batch(samples, &[i])?
+        .pop()
+    else {
+        return Ok(None);
+    };
+    let bias = &artifact.config.residual.bias_nm;
+    Ok(Some(bias_corrected(
+        &samples[i].state.tau_nm,
+        &tau_hat,
+        bias,
+    )))
+}
+
+/// `τ − τ̂ − b`, element by element.
+fn bias_corrected(tau: &[f64], tau_hat: &[f64], bias: &[f64]) -> Vec<f64> {
+    tau.iter()
+        .zip(tau_hat)
+        .zip(bias)
+        .map(|((m, e), b)| m - e - b)
+        .collect()
 }
 
 /// Per-sample scores of a run (`None` while warming up or at a fault), for calibration.

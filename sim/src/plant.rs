@@ -124,6 +124,19 @@ impl ContactLoad {
     }
 }
 
+/// Adds a pushed mass `m` (3 × 3, kg) acting at a point with translational Jacobian `jv`
+/// (3 × n, column-major) to the step's matrix `a` (n × n): `a += Jᵀ m J`.
+fn add_point_mass(a: &mut [f64], jv: &[f64], m: &Matrix3) {
+    let n = jv.len() / 3;
+    let col = |i: usize| Vector3::new(jv[3 * i], jv[3 * i + 1], jv[3 * i + 2]);
+    for i in 0..n {
+        let mji = m * col(i);
+        for j in 0..n {
+            a[i * n + j] += col(j).dot(&mji);
+        }
+    }
+}
+
 /// The arm plant.
 #[derive(Clone, Debug)]
 pub struct ArmPlant {
@@ -289,14 +302,7 @@ impl ArmPlant {
                 &l.point_m,
                 &mut jv[..3 * n],
             );
-            for i in 0..n {
-                let ji = Vector3::new(jv[3 * i], jv[3 * i + 1], jv[3 * i + 2]);
-                let mji = l.inertia_kg * ji;
-                for j in 0..n {
-                    let jj = Vector3::new(jv[3 * j], jv[3 * j + 1], jv[3 * j + 2]);
-                    a[i * n + j] += jj.dot(&mji);
-                }
-            }
+            add_point_mass(a, &jv[..3 * n], &l.inertia_kg);
         }
     }
 
@@ -380,15 +386,7 @@ impl ArmPlant {
                 &contact.point_in_tip_m,
                 &mut jv[..3 * n],
             );
-            let m = &contact.inertia_kg;
-            for i in 0..n {
-                let ji = Vector3::new(jv[3 * i], jv[3 * i + 1], jv[3 * i + 2]);
-                let mji = m * ji;
-                for j in 0..n {
-                    let jj = Vector3::new(jv[3 * j], jv[3 * j + 1], jv[3 * j + 2]);
-                    a[i * n + j] += jj.dot(&mji);
-                }
-            }
+            add_point_mass(&mut a[..n * n], &jv[..3 * n], &contact.inertia_kg);
         }
         if !cholesky_solve(&mut a[..n * n], n, &mut rhs[..n]) {
             return Err(Error::InvalidParameter {

@@ -553,22 +553,8 @@ impl ArmWorld {
     /// The engine's contacts as a load on the plant: the wrench at the tip, the touched objects'
     /// masses along their normals, the force-weighted contact point.
     fn contact_load(&self, tip: &Isometry3) -> Result<ContactLoad> {
-        let mut inertia = Matrix3::zeros();
-        let mut point = Vector3::zeros();
-        let mut weight = 0.0;
-        for c in self.scene.ee_contacts()? {
-            if c.mass_kg.is_finite() {
-                inertia += c.normal * c.normal.transpose() * c.mass_kg;
-            }
-            let w = c.normal_force_n.max(1e-9);
-            point += c.point_m * w;
-            weight += w;
-        }
-        let p_world = if weight > 0.0 {
-            point / weight
-        } else {
-            tip.translation.vector
-        };
+        let (inertia, point) = pushed_mass_and_point(&self.scene.ee_contacts()?);
+        let p_world = point.unwrap_or(tip.translation.vector);
         Ok(ContactLoad {
             wrench: Wrench {
                 force_n: self.contact.force_n,
@@ -587,22 +573,10 @@ impl ArmWorld {
         self.link_contacts.clear();
         let mut loads = Vec::new();
         for (k, &body) in self.link_bodies.iter().enumerate() {
-            let contacts = self.scene.link_contacts(k)?;
-            if contacts.is_empty() {
+            let (inertia, point) = pushed_mass_and_point(&self.scene.link_contacts(k)?);
+            let Some(point_m) = point else {
                 continue;
-            }
-            let mut inertia = Matrix3::zeros();
-            let mut point = Vector3::zeros();
-            let mut weight = 0.0;
-            for c in &contacts {
-                if c.mass_kg.is_finite() {
-                    inertia += c.normal * c.normal.transpose() * c.mass_kg;
-                }
-                let w = c.normal_force_n.max(1e-9);
-                point += c.point_m * w;
-                weight += w;
-            }
-            let point_m = point / weight;
+            };
             let wrench = self.scene.link_contact_wrench(k, &point_m)?;
             if wrench.n_points == 0 {
                 continue;
@@ -664,6 +638,23 @@ impl ArmWorld {
         }
         Ok(())
     }
+}
+
+/// The mass a body pushes through its contacts (`Σ m n nᵀ` over the touched free objects, kg)
+/// and the contacts' force-weighted point (`None` without contacts).
+fn pushed_mass_and_point(contacts: &[crate::scene::EeContact]) -> (Matrix3, Option<Vector3>) {
+    let mut inertia = Matrix3::zeros();
+    let mut point = Vector3::zeros();
+    let mut weight = 0.0;
+    for c in contacts {
+        if c.mass_kg.is_finite() {
+            inertia += c.normal * c.normal.transpose() * c.mass_kg;
+        }
+        let w = c.normal_force_n.max(1e-9);
+        point += c.point_m * w;
+        weight += w;
+    }
+    (inertia, (weight > 0.0).then(|| point / weight))
 }
 
 /// Puts every moving link of the plant but the last (the end effector's carrier, modelled by

@@ -5,7 +5,6 @@ use std::process::ExitCode;
 
 use anyhow::Context as _;
 use clap::Args;
-use copre_detector::TorquePredictor as _;
 use copre_detector::calibrate::CalibrationRule;
 use copre_detector::dataset::{RunData, resolve_inputs, split_by_file};
 use copre_detector::fa_prediction::FaPrediction;
@@ -685,29 +684,12 @@ fn likely_link_at(
     samples: &[copre_robot::Sample],
     t_secs: f64,
 ) -> Option<copre_detector::isolate::LinkFit> {
-    let span = artifact.config.window.span();
     let i = samples.partition_point(|s| s.state.t_secs < t_secs);
-    if i >= samples.len() || i + 1 < span {
-        return None;
-    }
-    let tau_hat = artifact
-        .predictor
-        .predict_torque_batch(samples, &[i])
-        .ok()?
-        .pop()?;
-    let s = &samples[i];
+    let r = copre_detector::stream::residual_at(artifact, samples, i).ok()??;
     let stats = &artifact.config.residual;
-    let r: Vec<f64> = s
-        .state
-        .tau_nm
-        .iter()
-        .zip(&tau_hat)
-        .zip(&stats.bias_nm)
-        .map(|((m, e), b)| m - e - b)
-        .collect();
     copre_detector::isolate::likely_link(
         chain,
-        &s.state.q_rad,
+        &samples[i].state.q_rad,
         &r,
         &stats.sigma_nm,
         artifact.config.damping,
