@@ -570,11 +570,6 @@ impl Scene {
         Ok(self.links.len() - 1)
     }
 
-    /// How many link bodies the scene has.
-    pub fn link_body_count(&self) -> usize {
-        self.links.len()
-    }
-
     fn link(&self, k: usize) -> Result<&LinkBody> {
         self.links.get(k).ok_or(Error::InvalidParameter {
             name: "link body",
@@ -630,16 +625,6 @@ impl Scene {
             value: f64::NAN,
             expected: "a shape parry measures distances to",
         })
-    }
-
-    /// The world bounding box of link body `k`'s shape, `(min, max)`, m.
-    ///
-    /// # Errors
-    /// An unknown link body.
-    pub fn link_aabb_m(&self, k: usize) -> Result<(Vector3<f64>, Vector3<f64>)> {
-        let l = self.link(k)?;
-        let aabb = self.colliders[l.collider].compute_aabb();
-        Ok((from_vec(aabb.mins), from_vec(aabb.maxs)))
     }
 
     /// Engine steps actually run (excluding those [`Scene::step_or_skip`] skipped).
