@@ -126,6 +126,21 @@ fn link_table(s: &mut String, r: &Results) {
         );
     }
     let _ = writeln!(s);
+    let swept: Vec<(&str, &OperatingSummary)> = r
+        .methods
+        .iter()
+        .filter_map(|m| Some((m.label.as_str(), m.link_operating.as_ref()?)))
+        .collect();
+    if !swept.is_empty() {
+        let _ = writeln!(
+            s,
+            "The same trials with each method's threshold swept freely, at equal false-alarm \
+             time on the held-out contact-free runs (as in \"Recall at equal false-alarm \
+             time\"):\n"
+        );
+        operating_rows(s, &swept, "link recall", &[]);
+        let _ = writeln!(s);
+    }
 }
 
 /// Appends the table of the data's roles, kinds, sizes and uses.

@@ -175,6 +175,7 @@ pub(crate) mod tests {
             traces: Vec::new(),
             trace_plot: None,
             operating: None,
+            link_operating: None,
         }
     }
 
@@ -309,5 +310,47 @@ pub(crate) mod tests {
         assert_eq!(json["rate_plot"], "plots/detection_rate.png");
         assert_eq!(json["methods"][0]["trace_plot"], "plots/traces_copre.png");
         assert_eq!(json["methods"][0]["score_unit"], "N");
+    }
+
+    #[test]
+    fn the_link_contact_tables_give_each_calibration_and_the_swept_recall() {
+        use super::results::{LinkResult, OperatingSummary, Summary};
+        let mut m = method("copre", "N");
+        for c in &mut m.calibrations {
+            c.ground_truth.link = Some(LinkResult {
+                recall: c.recall,
+                rates: c.rates.clone(),
+                latency_ms: Summary::of(&[60.0, 80.0]),
+                links: vec![("right_elbow_link".to_owned(), 4)],
+            });
+        }
+        m.link_operating = Some(OperatingSummary {
+            recall_at: vec![(0.01, 0.25, 0.2, 0.3)],
+            curve: Vec::new(),
+            calibrated: Vec::new(),
+            free_secs: 100.0,
+        });
+        let plain = method("next", "N·m");
+        let md = markdown::render(&results(vec![m, plain]));
+        let at = md.find("### Contact on a link").expect("the link section");
+        let section = &md[at..];
+        assert!(section.contains("right_elbow_link (4)"), "{section}");
+        assert!(section.contains("| 1.5 N | 2.5 N |"), "{section}");
+        assert!(section.contains("| CoPRE | task | 75.0 | 50.0–100.0 | 50.0 | 100.0 | 70.0 |"));
+        assert!(section.contains("| CoPRE | combined | 75.0 |"));
+        // The method without link trials has no row; the swept table has CoPRE's.
+        assert!(!section[..section.find("## Thresholds").unwrap()].contains("| NEXT |"));
+        assert!(
+            section.contains("link recall (%) at FA_t ≤ 1 %"),
+            "{section}"
+        );
+        assert!(
+            section.contains("| CoPRE | 25.0 (20.0–30.0) |"),
+            "{section}"
+        );
+        // Without link trials there is no section at all.
+        assert!(
+            !markdown::render(&results(vec![method("copre", "N")])).contains("Contact on a link")
+        );
     }
 }

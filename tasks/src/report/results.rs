@@ -320,6 +320,9 @@ pub struct MethodResult {
     /// Recall against FA_t as γ sweeps (absent in older results).
     #[serde(default)]
     pub operating: Option<OperatingSummary>,
+    /// The same over the link-contact trials (absent without them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_operating: Option<OperatingSummary>,
 }
 
 /// A method's operating curve over the seeds: the protocol's contact trials against the pooled

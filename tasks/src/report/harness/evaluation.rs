@@ -105,6 +105,8 @@ pub struct SeedEval {
     pub traces: Vec<TrialTrace>,
     /// Recall against pooled held-out FA_t as γ sweeps.
     pub operating: Vec<OperatingPoint>,
+    /// The same over the link-contact trials (empty without them).
+    pub link_operating: Vec<OperatingPoint>,
     /// The pooled held-out FA_t at each calibration's thresholds (`task`, `combined`).
     pub calibrated_fa_t: [f64; 2],
     /// The pooled held-out contact-free time, s.
@@ -206,7 +208,7 @@ pub fn evaluate_seed(
     let mut payload_held: [Vec<(f64, ScoreSeries)>; 2] = Default::default();
     let mut traces = Vec::new();
     let trace_set = trace_files(ds);
-    let (operating, free_secs) = operating_of(ds, scored, confirm, g1_secs);
+    let (operating, link_operating, free_secs) = operating_of(ds, scored, confirm, g1_secs);
     let mut predicted = [(0.0, 0.0, 0.0); 2];
     for split in &ds.splits {
         let g_t =
@@ -319,20 +321,22 @@ pub fn evaluate_seed(
         evals,
         traces,
         operating,
+        link_operating,
         calibrated_fa_t: [pooled(0), pooled(1)],
         free_secs,
         predicted,
     }
 }
 
-/// The operating curve of one seed's scores: each protocol trial's peak confirmable score
-/// against the held-out runs (task-matched and broad, each once), and their time, s.
+/// The operating curves of one seed's scores: each protocol trial's (and each link-contact
+/// trial's) peak confirmable score against the held-out runs (task-matched and broad, each
+/// once), and their time, s.
 fn operating_of(
     ds: &Dataset,
     scored: &BTreeMap<String, ScoredRun>,
     confirm: ConfirmRule,
     g1_secs: f64,
-) -> (Vec<OperatingPoint>, f64) {
+) -> (Vec<OperatingPoint>, Vec<OperatingPoint>, f64) {
     let mut peaks = Vec::new();
     let mut free_files: Vec<&String> = Vec::new();
     for split in &ds.splits {
@@ -357,7 +361,28 @@ fn operating_of(
         .filter_map(|f| scored.get(*f).map(|s| s.series.clone()))
         .collect();
     let curve = FalseAlarmCurve::new(&free, confirm);
-    (operating_curve(&peaks, &curve), curve.monitored_secs())
+    let link_peaks: Vec<_> = ds
+        .link
+        .iter()
+        .filter_map(|(_, t)| {
+            let s = scored.get(&t.file)?;
+            Some(peak_confirmable(
+                &s.series,
+                confirm.k,
+                ds.window(t, g1_secs),
+            ))
+        })
+        .collect();
+    let link = if link_peaks.is_empty() {
+        Vec::new()
+    } else {
+        operating_curve(&link_peaks, &curve)
+    };
+    (
+        operating_curve(&peaks, &curve),
+        link,
+        curve.monitored_secs(),
+    )
 }
 
 /// What a split's calibration predicts for new contact-free data, (FA_t, interval low, high):

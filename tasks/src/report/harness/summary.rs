@@ -242,6 +242,13 @@ pub fn summarise(
             .unwrap_or_default(),
         trace_plot: None,
         operating: Some(operating),
+        link_operating: (!ds.link.is_empty()).then(|| {
+            let curves: Vec<Vec<OperatingPoint>> =
+                per_seed.iter().map(|s| s.link_operating.clone()).collect();
+            let n = per_seed.len().max(1) as f64;
+            let free_secs = per_seed.iter().map(|s| s.free_secs).sum::<f64>() / n;
+            pool_operating(&curves, Vec::new(), free_secs)
+        }),
     }
 }
 
