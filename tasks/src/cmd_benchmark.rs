@@ -690,35 +690,31 @@ pub fn data_rows(ds: &Dataset) -> Vec<DataRow> {
             use_,
         );
     }
-    for t in &ds.unseen {
+    let extra_trials = ds
+        .unseen
+        .iter()
+        .map(|t| {
+            (
+                t,
+                format!("contact at {} m/s", t.speed_m_s),
+                "evaluation only (unseen-speed recall)",
+            )
+        })
+        .chain(ds.link.iter().map(|(link, t)| {
+            (
+                t,
+                format!("link contact ({link}) at {} m/s", t.speed_m_s),
+                "evaluation only (link-contact recall)",
+            )
+        }));
+    for (t, kind, use_) in extra_trials {
         let (samples, secs) = ds.eval.get(&t.file).map_or((0, 0.0), |r| {
             (
                 r.samples.len(),
                 r.samples.last().map_or(0.0, |s| s.state.t_secs),
             )
         });
-        add(
-            "extra".to_owned(),
-            format!("contact at {} m/s", t.speed_m_s),
-            samples,
-            secs,
-            "evaluation only (unseen-speed recall)",
-        );
-    }
-    for (link, t) in &ds.link {
-        let (samples, secs) = ds.eval.get(&t.file).map_or((0, 0.0), |r| {
-            (
-                r.samples.len(),
-                r.samples.last().map_or(0.0, |s| s.state.t_secs),
-            )
-        });
-        add(
-            "extra".to_owned(),
-            format!("link contact ({link}) at {} m/s", t.speed_m_s),
-            samples,
-            secs,
-            "evaluation only (link-contact recall)",
-        );
+        add("extra".to_owned(), kind, samples, secs, use_);
     }
     let payload_runs = ds
         .payload

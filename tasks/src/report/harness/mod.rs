@@ -230,14 +230,19 @@ impl Dataset {
                 truth.insert(e.file.clone(), gt);
             }
         }
-        let mut unseen = Vec::new();
-        for e in extra {
+        // A contact trial beyond the protocol: its run, its ground truth, evaluated in every
+        // split.
+        let mut extra_trial = |e: &ManifestEntry| -> anyhow::Result<ContactTrial> {
             eval.insert(e.file.clone(), read(e)?);
             let gt = read_ground_truth(&dir.join(&e.file)).map_err(crate::usage)?;
             truth.insert(e.file.clone(), gt);
             let mut t = trial_of(dir, e)?;
             t.fold = None;
-            unseen.push(t);
+            Ok(t)
+        };
+        let mut unseen = Vec::new();
+        for e in extra {
+            unseen.push(extra_trial(e)?);
         }
         let (mut payload_trials, mut payload_free) = (Vec::new(), Vec::new());
         for e in payload {
@@ -248,27 +253,25 @@ impl Dataset {
                     e.file
                 ))
             })?;
-            eval.insert(e.file.clone(), read(e)?);
             if e.role == Role::Contact {
-                let gt = read_ground_truth(&dir.join(&e.file)).map_err(crate::usage)?;
-                truth.insert(e.file.clone(), gt);
-                let mut t = trial_of(dir, e)?;
-                t.fold = None;
-                payload_trials.push((kg, t));
+                payload_trials.push((kg, extra_trial(e)?));
             } else {
-                payload_free.push((kg, e.file.clone()));
+                payload_free.push((kg, e));
             }
         }
         let mut link_trials = Vec::new();
         for e in link {
-            eval.insert(e.file.clone(), read(e)?);
-            let gt = read_ground_truth(&dir.join(&e.file)).map_err(crate::usage)?;
-            truth.insert(e.file.clone(), gt);
-            let mut t = trial_of(dir, e)?;
-            t.fold = None;
+            let t = extra_trial(e)?;
             let name = e.contact_link.clone().unwrap_or_else(|| "none".to_owned());
             link_trials.push((name, t));
         }
+        let payload_free: Vec<(f64, String)> = payload_free
+            .into_iter()
+            .map(|(kg, e)| -> anyhow::Result<(f64, String)> {
+                eval.insert(e.file.clone(), read(e)?);
+                Ok((kg, e.file.clone()))
+            })
+            .collect::<anyhow::Result<_>>()?;
         let files = |pred: &dyn Fn(&ManifestEntry) -> bool| -> Vec<String> {
             manifest
                 .files
