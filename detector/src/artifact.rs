@@ -23,6 +23,7 @@ use crate::calibrate::{
 };
 use crate::data::{Normalizer, WindowSpec};
 use crate::dataset::RunData;
+use crate::drift::BiasTracking;
 use crate::fa_prediction::{FaPrediction, PredictionConfig, predict_false_alarms};
 use crate::limits::{
     CONFIRM_K, HISTORY_STEPS, HORIZON_STEPS, JOINTS, check_finite, check_scales, check_size,
@@ -90,6 +91,10 @@ pub struct ArtifactConfig {
     /// Temporal filtering of the score vector and its normalisation (the ablation's fast and
     /// slow variants); absent = instantaneous, the paper's.
     pub temporal: Option<TemporalEvidence>,
+    /// Re-estimation of b while the detector runs ([`crate::drift`]); absent = b fixed, the
+    /// paper's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bias_tracking: Option<BiasTracking>,
     /// γ and its rule; `null` before calibration.
     pub calibration: Option<CalibrationRecord>,
     /// The robot's name.
@@ -155,6 +160,9 @@ struct RawConfig {
     /// Temporal filtering; absent = instantaneous.
     #[serde(default)]
     temporal: Option<TemporalEvidence>,
+    /// Bias tracking; absent = b fixed.
+    #[serde(default)]
+    bias_tracking: Option<BiasTracking>,
     /// γ and its rule; `null` before calibration.
     calibration: Option<CalibrationRecord>,
     /// The robot's name.
@@ -204,6 +212,7 @@ impl TryFrom<RawConfig> for ArtifactConfig {
             damping: r.damping,
             aggregation: r.aggregation,
             temporal: r.temporal,
+            bias_tracking: r.bias_tracking,
             calibration: r.calibration,
             robot: r.robot,
             joint_names: r.joint_names,
@@ -307,6 +316,7 @@ impl ModelArtifact {
             damping: Damping::default(),
             aggregation: method.aggregation(),
             temporal: None,
+            bias_tracking: None,
             calibration: None,
             robot: robot.to_owned(),
             joint_names: chain.joint_names(),
@@ -446,6 +456,56 @@ impl ModelArtifact {
             return Err(no_rows());
         };
         self.config.residual.joint_space = Some(js.with_scales(force_scale, whitened_scale));
+        Ok(())
+    }
+
+    /// Switches bias tracking on with time constant `time_constant_secs` (or off with `None`)
+    /// and clears γ. The freeze level is the [`crate::drift::FREEZE_PERCENTILE`]th percentile
+    /// of the model's scores on the contact-free `runs` (the training runs), scored with b
+    /// fixed; set the aggregation and any temporal filter first.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for a time constant that is not finite and positive; as
+    /// [`crate::evaluate_run`]; [`Error::Data`] if the runs give no scores.
+    pub fn set_bias_tracking(
+        &mut self,
+        chain: &Chain,
+        time_constant_secs: Option<f64>,
+        runs: &[&RunData],
+    ) -> Result<()> {
+        self.config.bias_tracking = None;
+        self.config.calibration = None;
+        let Some(tau) = time_constant_secs else {
+            return Ok(());
+        };
+        let mut scores = Vec::new();
+        for run in runs {
+            self.check_joints(&run.path, &run.meta.joint_names)?;
+            scores.extend(
+                crate::evaluate_run(self, chain, &run.samples)?
+                    .iter()
+                    .filter_map(|o| o.score),
+            );
+        }
+        let freeze = crate::temporal::percentile(&mut scores, crate::drift::FREEZE_PERCENTILE)
+            .filter(|s| s.is_finite())
+            .ok_or_else(|| Error::Data {
+                path: runs.first().map(|r| r.path.clone()).unwrap_or_default(),
+                message: "no contact-free scores to set the bias tracking's freeze level on"
+                    .to_owned(),
+            })?;
+        let tracking = BiasTracking {
+            time_constant_secs: tau,
+            freeze_score: freeze.max(f64::MIN_POSITIVE),
+            hold_secs: crate::drift::DEFAULT_HOLD_SECS,
+        };
+        if let Some((field, expected)) = tracking.invalid() {
+            return Err(Error::InvalidConfig {
+                field: "bias_tracking",
+                message: format!("{field}: expected {expected}"),
+            });
+        }
+        self.config.bias_tracking = Some(tracking);
         Ok(())
     }
 
@@ -822,6 +882,13 @@ fn check_config(path: &Path, c: &ArtifactConfig) -> Result<()> {
                 ),
             ));
         }
+    }
+    if let Some((field, expected)) = c.bias_tracking.as_ref().and_then(BiasTracking::invalid) {
+        return Err(artifact_error(
+            path,
+            &format!("bias_tracking.{field}"),
+            format!("expected {expected}"),
+        ));
     }
     check_limits(path, c)?;
     let d = c.joint_names.len();

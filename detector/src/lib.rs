@@ -18,6 +18,7 @@ pub mod bench;
 pub mod calibrate;
 pub mod data;
 pub mod dataset;
+pub mod drift;
 pub mod fa_prediction;
 pub mod families;
 pub mod isolate;
@@ -40,6 +41,6 @@ pub use self::method_predictor::{Architecture, MethodPredictor};
 pub use self::predictor::{TorquePredictor, TransformerPredictor};
 pub use self::stream::{
     Decision, DetectorOutput, FROZEN_SIGNAL_SECS, FaultKind, FrozenSignal, StreamingDetector,
-    evaluate_run, score_run,
+    evaluate_run, evaluate_session, score_run,
 };
 pub use self::train::{EpochReport, TrainConfig, TrainOutcome, TrainingSummary, train};

@@ -18,6 +18,7 @@ use copre_robot::{Chain, Sample};
 use serde::{Deserialize, Serialize};
 
 use crate::artifact::ModelArtifact;
+use crate::drift::{BiasState, BiasTracking};
 use crate::method_predictor::MethodPredictor;
 use crate::predictor::TorquePredictor;
 use crate::score::{Aggregation, Damping, ResidualStats, score};
@@ -247,6 +248,8 @@ struct Scorer {
     residual: Vec<f64>,
     /// A fast or slow temporal filter of f̂ and its normalisation (`None`: instantaneous).
     temporal: Option<(TemporalEvidence, TemporalFilterState)>,
+    /// Bias tracking and the tracked b (`None`: b fixed).
+    tracking: Option<(BiasTracking, BiasState)>,
 }
 
 impl Scorer {
@@ -266,12 +269,24 @@ impl Scorer {
         tau_hat: &[f64],
     ) -> Result<(f64, Option<[f64; 3]>)> {
         let (v, f) = self.instantaneous(chain, s, tau_hat);
-        match (&mut self.temporal, f) {
+        let (v, f) = match (&mut self.temporal, f) {
             (Some((evidence, state)), Some(f)) => {
                 let raw = state.push(s.state.t_secs, &f)?;
-                Ok((evidence.normalize(raw), Some(f)))
+                (evidence.normalize(raw), Some(f))
             }
-            _ => Ok((v, f)),
+            _ => (v, f),
+        };
+        if let Some((settings, state)) = &mut self.tracking {
+            state.update(settings, s.state.t_secs, v, &self.residual);
+        }
+        Ok((v, f))
+    }
+
+    /// A new recording starts (its clock restarts); a tracked b carries over.
+    fn new_recording(&mut self) {
+        self.restart();
+        if let Some((_, state)) = &mut self.tracking {
+            state.new_recording();
         }
     }
 
@@ -283,7 +298,11 @@ impl Scorer {
     ) -> (f64, Option<[f64; 3]>) {
         self.residual.clear();
         let tau = &s.state.tau_nm;
-        for ((m, e), b) in tau.iter().zip(tau_hat).zip(&self.stats.bias_nm) {
+        let bias = match &self.tracking {
+            Some((_, state)) => state.bias_nm(),
+            None => &self.stats.bias_nm,
+        };
+        for ((m, e), b) in tau.iter().zip(tau_hat).zip(bias) {
             self.residual.push(m - e - b);
         }
         let j = chain.jacobian_translational(&s.state.q_rad);
@@ -351,6 +370,9 @@ fn parts(artifact: &ModelArtifact, chain: &Chain) -> Result<Parts> {
                 }
                 _ => None,
             },
+            tracking: c
+                .bias_tracking
+                .map(|t| (t, BiasState::new(&c.residual.bias_nm))),
         },
         confirm: c.calibration.as_ref().map(|cal| Confirm {
             gamma: cal.gamma,
@@ -460,7 +482,41 @@ pub fn evaluate_run(
     samples: &[Sample],
 ) -> Result<Vec<DetectorOutput>> {
     let mut p = parts(artifact, chain)?;
-    let (mut outs, ends) = gate_run(&mut p, samples);
+    evaluate_with(artifact, chain, &mut p, samples)
+}
+
+/// The detector's output over recordings made one after another in a session, as if the
+/// detector had kept running between them: each recording restarts the clock, the history,
+/// the confirmation and any temporal filter, as [`evaluate_run`] does, but a tracked bias
+/// ([`crate::drift`]) carries over from one recording to the next. Without bias tracking it
+/// equals [`evaluate_run`] on each recording.
+///
+/// # Errors
+/// As [`evaluate_run`].
+pub fn evaluate_session(
+    artifact: &ModelArtifact,
+    chain: &Chain,
+    recordings: &[&[Sample]],
+) -> Result<Vec<Vec<DetectorOutput>>> {
+    let mut p = parts(artifact, chain)?;
+    let fresh = parts(artifact, chain)?;
+    let mut out = Vec::with_capacity(recordings.len());
+    for samples in recordings {
+        p.gate = fresh.gate.clone();
+        p.confirm.clone_from(&fresh.confirm);
+        p.scorer.new_recording();
+        out.push(evaluate_with(artifact, chain, &mut p, samples)?);
+    }
+    Ok(out)
+}
+
+fn evaluate_with(
+    artifact: &ModelArtifact,
+    chain: &Chain,
+    p: &mut Parts,
+    samples: &[Sample],
+) -> Result<Vec<DetectorOutput>> {
+    let (mut outs, ends) = gate_run(p, samples);
     let preds = artifact.predictor.predict_torque_batch(samples, &ends)?;
     let mut next = ends.iter().zip(preds).peekable();
     for (i, out) in outs.iter_mut().enumerate() {

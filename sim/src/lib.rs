@@ -71,6 +71,7 @@ pub mod rng;
 mod robot_kind;
 mod scene;
 pub mod sdk;
+pub mod session;
 pub mod shelf;
 pub mod sim_arm;
 pub mod stats;

@@ -182,6 +182,11 @@ pub struct ManifestEntry {
     /// effector that pressed hardest on the box (absent: the end effector's contact).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contact_link: Option<String>,
+    /// Runs of a later session (the benchmark's, beyond the protocol): how long the arm had
+    /// been working since the calibration session when the run started, s
+    /// ([`crate::session`]; absent: a run of the calibration session).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub session_after_secs: Option<f64>,
 }
 
 /// A stack as the manifest describes it.
@@ -652,6 +657,7 @@ fn record_one(
         contact_steps: report.contact_steps,
         payload_kg: None,
         contact_link: None,
+        session_after_secs: None,
     })
 }
 
@@ -825,6 +831,7 @@ mod tests {
                 contact_steps: 0,
                 payload_kg: None,
                 contact_link: None,
+                session_after_secs: None,
             })
             .collect();
         let folds = folds_of(RobotKind::G1, &entries);

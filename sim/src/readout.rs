@@ -33,6 +33,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
 use crate::rng::{Stream, stream_rng};
+use crate::session::LaterSession;
 use crate::{Error, Result};
 
 /// Settings of a readout model.
@@ -219,6 +220,17 @@ impl ArxReadout {
         &self.offsets
     }
 
+    /// The same readout in a run of a later session ([`crate::session`]): offsets from the
+    /// session's power cycle and each gain times the warm motor's reading factor.
+    pub fn in_session(mut self, session: &LaterSession, instance_seed: u64) -> Self {
+        self.offsets = draw_offsets(self.kinds.len(), self.offset_spread, session.session_seed);
+        let factors = session.reading_factors(instance_seed, self.kinds.len());
+        for (g, f) in self.gains.iter_mut().zip(factors) {
+            *g *= f;
+        }
+        self
+    }
+
     /// Number of joints.
     pub fn dof(&self) -> usize {
         self.kinds.len()
@@ -359,6 +371,17 @@ impl G1Readout {
     /// This run's per-joint offsets, N·m.
     pub fn offsets(&self) -> &[f64] {
         &self.offsets
+    }
+
+    /// The same readout in a run of a later session ([`crate::session`]): offsets from the
+    /// session's power cycle and each gain times the warm motor's reading factor.
+    pub fn in_session(mut self, session: &LaterSession, instance_seed: u64) -> Self {
+        self.offsets = draw_offsets(self.gains.len(), self.offset_spread, session.session_seed);
+        let factors = session.reading_factors(instance_seed, self.gains.len());
+        for (g, f) in self.gains.iter_mut().zip(factors) {
+            *g *= f;
+        }
+        self
     }
 
     /// The `LowState` joint state at `t_secs`: `q`, `dq` and `tau_est` as `f32`.
@@ -512,6 +535,28 @@ mod tests {
             "{} {o}",
             s.tau_nm[0]
         );
+    }
+
+    /// In a later session the gains are the instance's times the warm motors' factors, and the
+    /// offsets are the session's, the same in each of its runs.
+    #[test]
+    fn a_later_session_reads_warm_motors_with_the_sessions_offsets() {
+        let session = LaterSession {
+            after_secs: 3600.0,
+            session_seed: 77,
+        };
+        let factors = session.reading_factors(5, 7);
+        let base = G1Readout::new(7, &ReadoutConfig::G1, 5).unwrap();
+        let a = base.clone().with_noise_seed(1).in_session(&session, 5);
+        let b = base.clone().with_noise_seed(2).in_session(&session, 5);
+        for ((g, g0), f) in a.gains().iter().zip(base.gains()).zip(&factors) {
+            assert!((g - g0 * f).abs() < 1e-15);
+        }
+        assert_eq!(a.offsets(), b.offsets());
+        assert_ne!(a.offsets(), base.clone().with_noise_seed(1).offsets());
+        let arx = ArxReadout::l5(5).with_noise_seed(1);
+        let warm = arx.clone().in_session(&session, 5);
+        assert!(warm.gains().iter().zip(arx.gains()).all(|(w, c)| w > c));
     }
 
     #[test]

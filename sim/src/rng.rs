@@ -29,6 +29,8 @@ pub enum Stream {
     RunThermal = 8,
     /// Per-run current-sensor offsets.
     ReadoutOffset = 9,
+    /// Per-instance motor warming of a later session ([`crate::session`]).
+    Warming = 10,
 }
 
 /// A seed for the sub-task `tag` of the run seeded with `seed` (splitmix64 of both), so that

@@ -210,6 +210,10 @@ pub struct SimArmConfig {
     /// collision shapes as kinematic bodies), so that they can push objects and feel it
     /// ([`WorldConfig::link_colliders`]). Off by default: the tasks touch with the tool only.
     pub link_colliders: bool,
+    /// A run of a later session (`None`: the calibration session): warm motors read more
+    /// torque than they give, friction is lower, the offsets are the session's
+    /// ([`crate::session`]).
+    pub session: Option<crate::session::LaterSession>,
 }
 
 impl SimArmConfig {
@@ -237,6 +241,7 @@ impl SimArmConfig {
             noise_scale: realism.noise_scale,
             load_friction: realism.load_friction,
             link_colliders: false,
+            session: None,
         }
     }
 }
@@ -257,6 +262,7 @@ impl SimArmConfig {
             load_friction: self.load_friction,
             link_check_every,
             link_colliders: self.link_colliders,
+            session: self.session,
         }
     }
 }
@@ -378,6 +384,10 @@ impl SimArm {
                     config.instance_seed,
                 )?
                 .with_noise_seed(config.run_seed);
+                let readout = match &config.session {
+                    Some(s) => readout.in_session(s, config.instance_seed),
+                    None => readout,
+                };
                 Controller::Arx(Box::new(ArxController::new(
                     config.sdk.clone(),
                     readout,
@@ -392,6 +402,10 @@ impl SimArm {
                     config.instance_seed,
                 )?
                 .with_noise_seed(config.run_seed);
+                let readout = match &config.session {
+                    Some(s) => readout.in_session(s, config.instance_seed),
+                    None => readout,
+                };
                 let mut c = G1Controller::new(readout, nominal.clone(), &config.q0_rad)?;
                 let (kp, kd) = G1Controller::DEPLOY_GAINS;
                 c.command(&JointCommand::hold(

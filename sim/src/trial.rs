@@ -86,6 +86,8 @@ pub struct TrialSpec {
     pub payload: Option<TipPayload>,
     /// The readout noise and the broad motion's envelope.
     pub realism: Realism,
+    /// A run of a later session ([`crate::session`]; `None`: the calibration session).
+    pub session: Option<crate::session::LaterSession>,
 }
 
 impl TrialSpec {
@@ -100,6 +102,7 @@ impl TrialSpec {
             sdk: None,
             payload: None,
             realism: Realism::for_robot(robot),
+            session: None,
         }
     }
 }
@@ -351,6 +354,7 @@ pub fn run_trial(
         config.sdk = sdk.clone();
     }
     config.payload = spec.payload;
+    config.session = spec.session;
     config.noise_scale = spec.realism.noise_scale;
     config.load_friction = spec.realism.load_friction;
     let link_trial = matches!(spec.kind, TrialKind::LinkContact { .. });

@@ -165,6 +165,10 @@ impl VirtualArxBus {
             config.instance_seed,
         )?
         .with_noise_seed(config.run_seed);
+        let readout = match &config.world.session {
+            Some(s) => readout.in_session(s, config.instance_seed),
+            None => readout,
+        };
         let motors = kinds
             .iter()
             .zip(JOINT_MOTOR_IDS)

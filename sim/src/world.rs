@@ -73,6 +73,9 @@ pub struct WorldConfig {
     /// spheres; meshes are skipped): the engine's contacts on them act on the plant through
     /// each link's Jacobian, and the ground truth records them.
     pub link_colliders: bool,
+    /// A run of a later session (`None`: the calibration session): warmer friction
+    /// ([`crate::session`]).
+    pub session: Option<crate::session::LaterSession>,
 }
 
 /// Friction coefficient of the links' collision shapes (the end effector's default, an
@@ -213,8 +216,10 @@ impl ArmWorld {
         }
         let mut warm = stream_rng(config.run_seed, Stream::RunThermal);
         let instance = FrictionModel::sample(robot, config.instance_seed);
+        let since_power_on = warm.random_range(0.0..=1800.0);
         let drift = ThermalDrift {
-            warm_start_secs: instance.drift().warm_start_secs + warm.random_range(0.0..=1800.0),
+            warm_start_secs: instance.drift().warm_start_secs
+                + config.session.map_or(since_power_on, |s| s.after_secs),
             ..*instance.drift()
         };
         let friction = instance.with_drift(drift);

@@ -23,6 +23,7 @@ use copre_robot::recording::{RecordingMeta, RecordingWriter};
 use copre_sim::protocol::{
     Manifest, ManifestEntry, Profile, RecordConfig, Role, RunKind, prepare_output_dir, record,
 };
+use copre_sim::session::LaterSession;
 use copre_sim::trial::{TrialKind, TrialSpec, run_trial};
 use copre_sim::{RobotKind, SimArmConfig, TipPayload};
 use serde::{Deserialize, Serialize};
@@ -135,6 +136,16 @@ impl BenchProfile {
         }
     }
 
+    /// Rounds of the later session (each a task-matched run, a contact trial per stack and a
+    /// broad run) and the broad runs' length, s.
+    pub fn later_session(self) -> (usize, f64) {
+        match self {
+            Self::Tiny => (0, 0.0),
+            Self::Quick => (1, 30.0),
+            Self::Paper => (3, 120.0),
+        }
+    }
+
     /// Repeats per stack of the unseen-speed trials.
     pub fn unseen_repeats(self) -> usize {
         match self {
@@ -226,6 +237,12 @@ pub struct ExtraTrials {
     /// than the end effector sweeps into a box.
     #[serde(default)]
     pub link: Vec<ManifestEntry>,
+    /// The runs of a later session, in the order they were made (each with its
+    /// `session_after_secs`): task-matched and broad contact-free runs (roles `heldout_task`,
+    /// `heldout_broad`) and contact trials (role `contact`), recorded an hour after the
+    /// calibration session, with the motors warm ([`copre_sim::session`]).
+    #[serde(default)]
+    pub later: Vec<ManifestEntry>,
 }
 
 pub(crate) fn default_jobs() -> usize {
@@ -280,6 +297,7 @@ struct ExtraRun {
     stack: Option<copre_sim::BookStack>,
     repeat: usize,
     payload: Option<TipPayload>,
+    session: Option<LaterSession>,
 }
 
 /// Records `runs` of the robot instance `seed` into `dir` (run `k` seeded by
@@ -305,10 +323,12 @@ fn record_runs(
         let kind_name = match run.kind {
             TrialKind::Contact { .. } => "contact",
             TrialKind::LinkContact { .. } => "link_contact",
+            TrialKind::Broad { .. } => "broad",
             _ => "task_matched",
         };
         let role_name = match run.role {
             Role::Contact => "contact",
+            Role::HeldoutBroad => "heldout_broad",
             _ => "heldout_task",
         };
         extra.insert("role".to_owned(), role_name.to_owned());
@@ -326,6 +346,9 @@ fn record_runs(
         if let Some(p) = &run.payload {
             extra.insert("payload_kg".to_owned(), format!("{}", p.mass_kg));
         }
+        if let Some(s) = &run.session {
+            extra.insert("session_after_secs".to_owned(), format!("{}", s.after_secs));
+        }
         let meta = RecordingMeta {
             robot: nominal.robot_name().to_owned(),
             joint_names: nominal.joint_names(),
@@ -338,6 +361,7 @@ fn record_runs(
         let mut spec = TrialSpec::new(robot, run.kind.clone(), seed, run_seed);
         spec.scene = scene.clone();
         spec.payload = run.payload;
+        spec.session = run.session;
         let rep = run_trial(&spec, Some(&mut w))?;
         w.finish()?;
         Ok(ManifestEntry {
@@ -345,6 +369,7 @@ fn record_runs(
             role: run.role,
             kind: match run.kind {
                 TrialKind::Contact { .. } | TrialKind::LinkContact { .. } => RunKind::Contact,
+                TrialKind::Broad { .. } => RunKind::Broad,
                 _ => RunKind::TaskMatched,
             },
             speed_m_s: Some(run.speed_m_s),
@@ -369,6 +394,7 @@ fn record_runs(
                 .iter()
                 .max_by(|a, b| a.1.total_cmp(&b.1))
                 .map(|(name, _)| name.clone()),
+            session_after_secs: run.session.map(|s| s.after_secs),
         })
     };
     std::thread::scope(|scope| {
@@ -418,6 +444,7 @@ fn unseen_runs(stacks: &[copre_sim::BookStack], repeats: usize) -> Vec<ExtraRun>
                 stack: Some(stack.clone()),
                 repeat: r,
                 payload: None,
+                session: None,
             });
         }
     }
@@ -449,6 +476,7 @@ fn payload_runs(
                 stack: None,
                 repeat: r,
                 payload,
+                session: None,
             });
             for stack in stacks {
                 runs.push(ExtraRun {
@@ -466,9 +494,81 @@ fn payload_runs(
                     stack: Some(stack.clone()),
                     repeat: r,
                     payload,
+                    session: None,
                 });
             }
         }
+    }
+    runs
+}
+
+/// How long after the calibration session the later session starts, s (six thermal time
+/// constants: the motors are warm).
+pub const LATER_SESSION_AFTER_SECS: f64 = 3600.0;
+/// The later session's runs follow one another this far apart in its plan, s.
+const LATER_RUN_SPACING_SECS: f64 = 30.0;
+
+/// The later session of the robot instance `instance_seed`: `repeats` rounds of a task-matched
+/// run, one contact trial per stack at [`PAYLOAD_SPEED_M_S`] and a broad run of `broad_secs`,
+/// in that order, one power cycle.
+fn later_runs(
+    stacks: &[copre_sim::BookStack],
+    repeats: usize,
+    broad_secs: f64,
+    instance_seed: u64,
+) -> Vec<ExtraRun> {
+    let v = PAYLOAD_SPEED_M_S;
+    let session_seed = copre_sim::rng::derive_seed(instance_seed, 400_000);
+    let mut runs = Vec::new();
+    let mut add = |file: String, role, kind, stack: Option<&copre_sim::BookStack>, r| {
+        let after_secs = LATER_SESSION_AFTER_SECS + LATER_RUN_SPACING_SECS * runs.len() as f64;
+        runs.push(ExtraRun {
+            file,
+            role,
+            kind,
+            speed_m_s: v,
+            stack: stack.cloned(),
+            repeat: r,
+            payload: None,
+            session: Some(LaterSession {
+                after_secs,
+                session_seed,
+            }),
+        });
+    };
+    for r in 0..repeats {
+        add(
+            format!("later_task_v{:03.0}_r{r}.mcap", v * 1000.0),
+            Role::HeldoutTask,
+            TrialKind::TaskMatched { speed_m_s: v },
+            None,
+            r,
+        );
+        for stack in stacks {
+            add(
+                format!(
+                    "later_contact_{:04.0}g_v{:03.0}_r{r}.mcap",
+                    stack.mass_kg * 1000.0,
+                    v * 1000.0
+                ),
+                Role::Contact,
+                TrialKind::Contact {
+                    stack: stack.clone(),
+                    speed_m_s: v,
+                },
+                Some(stack),
+                r,
+            );
+        }
+        add(
+            format!("later_broad_r{r}.mcap"),
+            Role::HeldoutBroad,
+            TrialKind::Broad {
+                duration_secs: broad_secs,
+            },
+            None,
+            r,
+        );
     }
     runs
 }
@@ -494,6 +594,7 @@ fn link_runs(boxes: &[copre_sim::BookStack], repeats: usize, speeds: &[f64]) -> 
                     stack: Some(b.clone()),
                     repeat: r,
                     payload: None,
+                    session: None,
                 });
             }
         }
@@ -522,10 +623,13 @@ fn record_extra(
         }
         None => Vec::new(),
     };
+    let (later_repeats, later_broad_secs) = profile.later_session();
+    let later = later_runs(&stacks, later_repeats, later_broad_secs, seed);
     let extra = ExtraTrials {
         files: record_runs(robot, seed, &unseen, 100_000, "unseen-speed trial", dir)?,
         payload: record_runs(robot, seed, &payload, 200_000, "payload-change run", dir)?,
         link: record_runs(robot, seed, &link, 300_000, "link-contact trial", dir)?,
+        later: record_runs(robot, seed, &later, 400_001, "later-session run", dir)?,
     };
     let text = serde_json::to_string_pretty(&extra)?;
     crate::report::write_atomically(&dir.join(EXTRA_FILE), &(text + "\n"))?;
@@ -602,6 +706,15 @@ pub fn prepare_data(
                     .collect::<Vec<_>>()
                     .join(", ")
             );
+            let (rounds, _) = profile.later_session();
+            if rounds > 0 {
+                eprintln!(
+                    "recording a later session ({} runs, {:.0} min after the calibration \
+                     session, motors warm)",
+                    7 * rounds,
+                    LATER_SESSION_AFTER_SECS / 60.0
+                );
+            }
             record_extra(robot, instance_seed, profile, &dir)?;
             (dir, true)
         }
@@ -613,7 +726,7 @@ pub fn prepare_data(
     };
     let t1 = Instant::now();
     let extra = read_extra(&dir)?;
-    let dataset = Dataset::read(&dir, &extra.files, &extra.payload, &extra.link)?;
+    let dataset = Dataset::read(&dir, &extra)?;
     if dataset.robot != robot {
         return Err(usage(anyhow::anyhow!(
             "{}: recorded for the {}, not the {}",
@@ -740,6 +853,31 @@ pub fn data_rows(ds: &Dataset) -> Vec<DataRow> {
             &format!("evaluation only (payload-change {what})"),
         );
     }
+    let later = ds.later.order.iter().map(|f| {
+        let kind = if ds.later.task.contains(f) {
+            "task-matched"
+        } else if ds.later.broad.contains(f) {
+            "broad"
+        } else {
+            "contact"
+        };
+        (f, kind)
+    });
+    for (file, kind) in later {
+        let (samples, secs) = ds.eval.get(file).map_or((0, 0.0), |r| {
+            (
+                r.samples.len(),
+                r.samples.last().map_or(0.0, |s| s.state.t_secs),
+            )
+        });
+        add(
+            "extra".to_owned(),
+            format!("{kind}, later session"),
+            samples,
+            secs,
+            "evaluation only (recall and FA_t with the motors warm)",
+        );
+    }
     rows
 }
 
@@ -859,6 +997,18 @@ pub fn methods(profile: BenchProfile) -> Vec<Variant> {
         v.name = format!("{}-{}", method.name(), aggregation_key(aggregation));
         v.label = label.to_owned();
         v.aggregation = Some(aggregation);
+        variants.push(v);
+    }
+    // Bias tracking (issue 16): the same trained model, b re-estimated while it runs.
+    if profile != BenchProfile::Tiny {
+        let mut v = Variant::method(
+            Method::Copre,
+            "CoPRE with bias tracking: b re-estimated on contact-free stretches (time constant \
+             30 s, frozen at scores above the training runs' 99th percentile and for 2 s after)",
+        );
+        v.name = "copre-tracked".to_owned();
+        v.label = "CoPRE, bias tracking".to_owned();
+        v.bias_tracking_secs = Some(copre_detector::drift::DEFAULT_TIME_CONSTANT_SECS);
         variants.push(v);
     }
     variants
@@ -982,14 +1132,16 @@ pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
     let ds = &prep.dataset;
     eprintln!(
         "data: {} training, {} validation, {} other runs, {} contact trials (+{} unseen-speed, \
-         +{} with a payload, +{} on a link other than the end effector)",
+         +{} with a payload, +{} on a link other than the end effector, +{} in a later \
+         session)",
         ds.train.len(),
         ds.validation.len(),
         ds.eval.len(),
         ds.contact.len(),
         ds.unseen.len(),
         ds.payload.len(),
-        ds.link.len()
+        ds.link.len(),
+        ds.later.contact.len()
     );
     let budget = a.profile.budget();
     let (methods, train_secs, evaluate_secs) =

@@ -79,6 +79,12 @@ pub struct TrainArgs {
     /// The joint-space statistics are fitted on the training runs.
     #[arg(long, default_value = "method", value_parser = ["method", "joint", "combined"])]
     pub score: String,
+    /// Re-estimate the residual bias b while the detector runs, with this time constant in
+    /// seconds (30 is the benchmark's): for signals that drift after calibration (motors
+    /// warming up). b is frozen while a contact may be starting (scores above the training
+    /// runs' 99th percentile) and for 2 s after. Off by default (b fixed, the paper's).
+    #[arg(long, value_name = "SECS", allow_negative_numbers = true)]
+    pub track_bias: Option<f64>,
 }
 
 /// Arguments of `copre calibrate`.
@@ -288,6 +294,14 @@ fn model_check(chain: &Chain, runs: &[RunData], ignore: bool) -> anyhow::Result<
 
 /// `copre train`.
 pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
+    if let Some(secs) = a
+        .track_bias
+        .filter(|s| !(s.is_finite() && *s > 0.0 && *s <= 1e6))
+    {
+        return Err(usage(anyhow::anyhow!(
+            "--track-bias must be a time constant in (0, 1e6] s, got {secs}"
+        )));
+    }
     let files = resolve_inputs(&a.data).map_err(usage)?;
     let (mut tr, mut va) = (Vec::new(), Vec::new());
     let mut loose = Vec::new();
@@ -376,11 +390,26 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
         "combined" => Some(copre_detector::score::Aggregation::Combined),
         _ => None,
     };
+    let runs: Vec<&RunData> = train_runs.iter().collect();
     if let Some(aggregation) = score {
-        let runs: Vec<&RunData> = train_runs.iter().collect();
         artifact
             .set_aggregation(&chain, aggregation, &runs)
             .map_err(usage)?;
+    }
+    if let Some(secs) = a.track_bias {
+        artifact
+            .set_bias_tracking(&chain, Some(secs), &runs)
+            .map_err(usage)?;
+        if let Some(t) = &artifact.config.bias_tracking {
+            println!(
+                "bias tracking: time constant {:.1} s, frozen at scores ≥ {:.3} {} (the training \
+                 runs' 99th percentile) and for {:.1} s after",
+                t.time_constant_secs,
+                t.freeze_score,
+                crate::report::harness::score_unit(artifact.config.aggregation, None),
+                t.hold_secs
+            );
+        }
     }
     let s = artifact.config.training.clone();
     artifact

@@ -446,3 +446,119 @@ fn the_joint_space_scores_are_fitted_saved_checked_and_see_a_torque_the_tool_for
         assert!(err.contains("residual.joint_space"), "{err}");
     }
 }
+
+/// Bias tracking: fitted on contact-free runs, saved and checked; streams like the batch across
+/// faults; carries its b from one recording of a session to the next and lowers the score of a
+/// torque offset that appears after calibration (as a warm motor's reading does; the
+/// predictor, which sees past torques, absorbs part of it itself); and does not learn a contact
+/// as bias.
+#[test]
+fn bias_tracking_follows_a_drift_carries_it_through_a_session_and_freezes_on_contact() {
+    let f = fixture();
+    let mut a = f.artifact.clone();
+    a.set_bias_tracking(&f.chain, Some(2.0), &[&f.calibration])
+        .unwrap();
+    assert!(a.config.calibration.is_none(), "γ is dropped");
+    let tracking = a.config.bias_tracking.unwrap();
+    assert!(tracking.freeze_score > 0.0 && tracking.freeze_score.is_finite());
+    a.calibrate(
+        &f.chain,
+        &[("all".into(), vec![&f.calibration])],
+        CalibrationRule::ZeroAlarm,
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    a.save(dir.path()).unwrap();
+    let back = ModelArtifact::load(dir.path()).unwrap();
+    assert_eq!(back.config, a.config);
+
+    // Streaming equals the batch, across a fault and a gap.
+    let mut samples = f.calibration.samples[..250].to_vec();
+    samples[60].state.tau_nm[2] = f64::NAN;
+    for s in &mut samples[130..] {
+        s.state.t_secs += 1.0;
+    }
+    let batch = evaluate_run(&back, &f.chain, &samples).unwrap();
+    let mut det = StreamingDetector::new(back.clone(), f.chain.clone()).unwrap();
+    for (s, want) in samples.iter().zip(&batch) {
+        assert_eq!(&det.push(s).unwrap(), want);
+    }
+
+    // Without tracking a session is its recordings one at a time.
+    let run = &f.calibration.samples;
+    let plain = copre_detector::evaluate_session(&f.artifact, &f.chain, &[run, run]).unwrap();
+    assert_eq!(plain[1], evaluate_run(&f.artifact, &f.chain, run).unwrap());
+
+    // A drift after calibration: the readings gain the torque of a steady 0.15 N at the tool
+    // (Jᵀf), in every recording of the session: a bias below the freeze level.
+    let drifted: Vec<Sample> = run
+        .iter()
+        .map(|s| {
+            let mut s = s.clone();
+            let j = f.chain.jacobian_translational(&s.state.q_rad);
+            for (k, t) in s.state.tau_nm.iter_mut().enumerate() {
+                *t += 0.15 * (j[(0, k)] + j[(2, k)]) / 2f64.sqrt();
+            }
+            s
+        })
+        .collect();
+    let mean_score = |outs: &[copre_detector::DetectorOutput]| {
+        let v: Vec<f64> = outs[outs.len() / 2..]
+            .iter()
+            .filter_map(|o| o.score)
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let fixed =
+        copre_detector::evaluate_session(&f.artifact, &f.chain, &[&drifted, &drifted]).unwrap();
+    let tracked = copre_detector::evaluate_session(&back, &f.chain, &[&drifted, &drifted]).unwrap();
+    let clean = mean_score(&evaluate_run(&f.artifact, &f.chain, run).unwrap());
+    let (fixed2, tracked2) = (mean_score(&fixed[1]), mean_score(&tracked[1]));
+    assert!(fixed2 > clean, "the drift should show: {fixed2} vs {clean}");
+    assert!(
+        tracked2 < fixed2,
+        "tracking should lower it: {tracked2} (fixed {fixed2}, clean {clean})"
+    );
+    // The second recording starts from the first one's tracked b, not from the trained one.
+    let fresh = evaluate_run(&back, &f.chain, &drifted).unwrap();
+    assert_eq!(tracked[0], fresh);
+    let first = |outs: &[copre_detector::DetectorOutput]| outs.iter().find_map(|o| o.score);
+    assert_ne!(first(&tracked[1]), first(&fresh));
+
+    // A contact: a large residual on joint 2 for 2 s is not learnt as bias: its score does
+    // not fade towards its end more than with b fixed (absorbing it would).
+    let mut pushed = run.clone();
+    for s in &mut pushed[120..220] {
+        s.state.tau_nm[1] += 2.0;
+    }
+    let out = evaluate_run(&back, &f.chain, &pushed).unwrap();
+    assert!(
+        out[120..220]
+            .iter()
+            .any(|o| o.decision == Decision::Contact)
+    );
+    let fixed_out = evaluate_run(&f.artifact, &f.chain, &pushed).unwrap();
+    let late_over_early = |o: &[copre_detector::DetectorOutput]| {
+        let m = |r: std::ops::Range<usize>| {
+            let v: Vec<f64> = o[r].iter().filter_map(|x| x.score).collect();
+            v.iter().sum::<f64>() / v.len() as f64
+        };
+        m(200..220) / m(125..145)
+    };
+    let (tracked_ratio, fixed_ratio) = (late_over_early(&out), late_over_early(&fixed_out));
+    assert!(
+        tracked_ratio >= 0.95 * fixed_ratio,
+        "tracked {tracked_ratio}, fixed {fixed_ratio}"
+    );
+
+    // A bad setting is refused at load, naming the field.
+    let mut bad = back.config.clone();
+    bad.bias_tracking.as_mut().unwrap().time_constant_secs = -1.0;
+    std::fs::write(
+        dir.path().join(CONFIG_FILE),
+        serde_json::to_string_pretty(&bad).unwrap(),
+    )
+    .unwrap();
+    let err = ModelArtifact::load(dir.path()).unwrap_err().to_string();
+    assert!(err.contains("bias_tracking.time_constant_secs"), "{err}");
+}

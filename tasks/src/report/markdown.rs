@@ -66,6 +66,63 @@ fn levels(methods: &[MethodResult]) -> Vec<f64> {
     v
 }
 
+/// Appends the later-session table (nothing without a later session).
+fn later_table(s: &mut String, r: &Results) {
+    let rows: Vec<(&MethodResult, &crate::report::results::CalibrationResult)> = r
+        .methods
+        .iter()
+        .flat_map(|m| m.calibrations.iter().map(move |c| (m, c)))
+        .filter(|(_, c)| c.ground_truth.later.is_some())
+        .collect();
+    let Some(first) = rows
+        .first()
+        .and_then(|(_, c)| c.ground_truth.later.as_ref())
+    else {
+        return;
+    };
+    let _ = writeln!(s, "### A later session: the motors warm\n");
+    let _ = writeln!(
+        s,
+        "The same robot {:.0} min after the calibration session, in one power cycle: warm \
+         motors read 1.2–3.6 % more torque than they give (the magnets' −0.12 %/K over an \
+         assumed 10–30 K rise), friction has fallen to its warm level, and the current-sensor \
+         offsets are the session's. Task-matched and broad contact-free runs and a contact \
+         trial per stack at 0.04 m/s, in the order they were made; a detector with bias \
+         tracking runs through them in that order. Thresholds as calibrated above. \
+         \"predicted\" is the calibration's own FA_t interval (the table above); \"inside\" \
+         counts the seeds whose later FA_t (γ_T: task-matched runs; γ_B: all runs) lies in it.\n",
+        first.after_secs / 60.0
+    );
+    let _ = writeln!(
+        s,
+        "| method | calibration | recall (%) | 95 % CI (%) | task FA_t (%) | broad FA_t (%) | \
+         predicted FA_t interval (%) | inside |\n|---|---|---:|---:|---:|---:|---:|---:|"
+    );
+    for (m, c) in rows {
+        let Some(l) = &c.ground_truth.later else {
+            continue;
+        };
+        let interval = c.predicted.as_ref().map_or_else(
+            || "–".to_owned(),
+            |p| format!("{}–{}", pct2(p.interval.0), pct2(p.interval.1)),
+        );
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {}–{} | {} | {} | {interval} | {}/{} |",
+            m.label,
+            c.name,
+            pct1(l.recall.recall),
+            pct1(l.recall.lo),
+            pct1(l.recall.hi),
+            pct2(l.fa_t_task),
+            pct2(l.fa_t_broad),
+            l.seeds_inside,
+            l.seeds
+        );
+    }
+    let _ = writeln!(s);
+}
+
 /// Appends the link-contact table (nothing without link-contact trials).
 fn link_table(s: &mut String, r: &Results) {
     let rows: Vec<(&MethodResult, &crate::report::results::CalibrationResult)> = r
@@ -550,6 +607,7 @@ pub fn render(r: &Results) -> String {
     }
 
     link_table(&mut s, r);
+    later_table(&mut s, r);
 
     let _ = writeln!(s, "## Thresholds\n");
     let _ = writeln!(

@@ -353,4 +353,47 @@ pub(crate) mod tests {
             !markdown::render(&results(vec![method("copre", "N")])).contains("Contact on a link")
         );
     }
+
+    #[test]
+    fn the_later_session_table_sets_each_calibration_against_its_prediction() {
+        use super::results::{LaterResult, PredictedFa};
+        let mut m = method("copre", "N");
+        for c in &mut m.calibrations {
+            c.ground_truth.later = Some(LaterResult {
+                after_secs: 3600.0,
+                recall: c.recall,
+                fa_t_task: 0.012,
+                fa_t_broad: 0.034,
+                fa_t_all: 0.02,
+                seeds_inside: 1,
+                seeds: 3,
+            });
+            c.predicted = Some(PredictedFa {
+                fa_t: 0.01,
+                interval: (0.005, 0.015),
+                measured: 0.011,
+                seeds_inside: 3,
+                seeds: 3,
+            });
+        }
+        let md = markdown::render(&results(vec![m, method("next", "N·m")]));
+        let at = md
+            .find("### A later session")
+            .expect("the later-session section");
+        let section = &md[at..md[at..].find("## Thresholds").map_or(md.len(), |e| at + e)];
+        assert!(
+            section.contains("60 min after the calibration session"),
+            "{section}"
+        );
+        assert!(
+            section
+                .contains("| CoPRE | task | 75.0 | 50.0–100.0 | 1.20 | 3.40 | 0.50–1.50 | 1/3 |"),
+            "{section}"
+        );
+        assert!(section.contains("| CoPRE | combined |"), "{section}");
+        assert!(!section.contains("| NEXT |"), "{section}");
+        assert!(
+            !markdown::render(&results(vec![method("copre", "N")])).contains("A later session")
+        );
+    }
 }

@@ -195,6 +195,30 @@ pub struct GroundTruthResult {
     /// Contact on a link other than the end effector (`None` when none were recorded).
     #[serde(default)]
     pub link: Option<LinkResult>,
+    /// A later session, with the motors warm (`None` when none was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub later: Option<LaterResult>,
+}
+
+/// Detection and false alarms in a session recorded later than the calibration, at the
+/// calibration's γ.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct LaterResult {
+    /// How long after the calibration session it started, s.
+    pub after_secs: f64,
+    /// Recall over its contact trials with the bootstrap interval.
+    pub recall: RecallCi,
+    /// FA_t over its task-matched contact-free runs (fraction), mean over seeds.
+    pub fa_t_task: f64,
+    /// FA_t over its broad contact-free runs (fraction), mean over seeds.
+    pub fa_t_broad: f64,
+    /// FA_t over all its contact-free runs (fraction), mean over seeds: what the calibration's
+    /// prediction is set against (γ_T: the task-matched runs).
+    pub fa_t_all: f64,
+    /// How many seeds' measured FA_t lies inside that seed's predicted interval.
+    pub seeds_inside: usize,
+    /// The seeds.
+    pub seeds: usize,
 }
 
 /// Detection of contact on a link other than the end effector, at the calibration's γ.

@@ -114,6 +114,41 @@ fn train_calibrate_detect_round_trip() {
     assert!(both.contains("fitted in"), "{both}");
     assert!(!both.contains("epoch"), "{both}");
 
+    // Bias tracking is fitted on the training runs and stored; a bad time constant is
+    // refused before anything is read.
+    let tracked = d.join("tracked");
+    let out = copre(&[
+        "train",
+        "--data",
+        &s(&data),
+        "--out",
+        &s(&tracked),
+        "--method",
+        "dynamics",
+        "--track-bias",
+        "30",
+    ]);
+    assert!(out.status.success(), "stderr: {}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("bias tracking: time constant 30.0 s"),
+        "{}",
+        text(&out.stdout)
+    );
+    let config = std::fs::read_to_string(tracked.join("config.json")).unwrap();
+    assert!(config.contains("\"bias_tracking\""), "{config}");
+    let out = copre(&[
+        "train",
+        "--data",
+        &s(&data),
+        "--out",
+        &s(&d.join("never")),
+        "--track-bias",
+        "-1",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("--track-bias"));
+    assert!(!d.join("never").exists());
+
     let out = copre(&["detect", "--model", &s(&model), &s(&contact)]);
     assert_eq!(
         out.status.code(),

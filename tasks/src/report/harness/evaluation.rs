@@ -13,7 +13,8 @@ use copre_detector::operating::{
     FalseAlarmCurve, OperatingPoint, operating_curve, peak_confirmable,
 };
 use copre_detector::score::Aggregation;
-use copre_detector::{ModelArtifact, evaluate_run};
+use copre_detector::{DetectorOutput, ModelArtifact, evaluate_run, evaluate_session};
+use copre_robot::Sample;
 use copre_robot::recording::GroundTruth;
 
 use crate::report::results::{GammaRecord, TrialTrace};
@@ -43,20 +44,34 @@ pub fn score_all(
     let mut a = artifact.clone();
     a.config.aggregation = aggregation;
     a.config.calibration = None;
+    let scored = |outs: Vec<DetectorOutput>| ScoredRun {
+        series: ScoreSeries {
+            t_secs: outs.iter().map(|o| o.t_secs).collect(),
+            score: outs.iter().map(|o| o.score).collect(),
+        },
+        force: outs.iter().map(|o| o.force_world_n).collect(),
+    };
     let mut out = BTreeMap::new();
     for (file, run) in &ds.eval {
+        if ds.later.order.contains(file) {
+            continue;
+        }
         let outs =
             evaluate_run(&a, &ds.chain, &run.samples).with_context(|| format!("scoring {file}"))?;
-        out.insert(
-            file.clone(),
-            ScoredRun {
-                series: ScoreSeries {
-                    t_secs: outs.iter().map(|o| o.t_secs).collect(),
-                    score: outs.iter().map(|o| o.score).collect(),
-                },
-                force: outs.iter().map(|o| o.force_world_n).collect(),
-            },
-        );
+        out.insert(file.clone(), scored(outs));
+    }
+    // The later session's runs one after another, as a detector that kept running would see
+    // them (a tracked bias carries over; otherwise the same as one run at a time).
+    let session: Vec<(&String, &[Sample])> = ds
+        .later
+        .order
+        .iter()
+        .filter_map(|f| ds.eval.get(f).map(|r| (f, &r.samples[..])))
+        .collect();
+    let recordings: Vec<&[Sample]> = session.iter().map(|(_, s)| *s).collect();
+    let outs = evaluate_session(&a, &ds.chain, &recordings).context("scoring the later session")?;
+    for ((file, _), o) in session.into_iter().zip(outs) {
+        out.insert(file.clone(), scored(o));
     }
     Ok(out)
 }
@@ -72,6 +87,8 @@ pub enum TrialSet {
     Payload(f64),
     /// A link other than the end effector meets the obstacle.
     Link,
+    /// In a later session, with the motors warm.
+    Later,
 }
 
 /// One evaluation of one trial.
@@ -113,6 +130,9 @@ pub struct SeedEval {
     pub free_secs: f64,
     /// Predicted FA_t and its interval per calibration (`task`, `combined`), means over splits.
     pub predicted: [(f64, f64, f64); 2],
+    /// FA_t of the later session's (task-matched, broad, all) contact-free runs per
+    /// calibration, pooled over splits (zeros without a later session).
+    pub later_fa_t: [(f64, f64, f64); 2],
 }
 
 /// The payload masses of the data's payload-change runs, kg, ascending.
@@ -206,6 +226,7 @@ pub fn evaluate_seed(
     let mut evals: [Vec<Evaluation>; 2] = [Vec::new(), Vec::new()];
     let mut held: [(Vec<ScoreSeries>, Vec<ScoreSeries>); 2] = Default::default();
     let mut payload_held: [Vec<(f64, ScoreSeries)>; 2] = Default::default();
+    let mut later_held: [(Vec<ScoreSeries>, Vec<ScoreSeries>); 2] = Default::default();
     let mut traces = Vec::new();
     let trace_set = trace_files(ds);
     let (operating, link_operating, free_secs) = operating_of(ds, scored, confirm, g1_secs);
@@ -261,13 +282,25 @@ pub fn evaluate_seed(
                     payload_held[c].push((*kg, normalised(&s.series, gamma)));
                 }
             }
+            for (files, into) in [
+                (&ds.later.task, &mut later_held[c].0),
+                (&ds.later.broad, &mut later_held[c].1),
+            ] {
+                into.extend(
+                    files
+                        .iter()
+                        .filter_map(|f| scored.get(f))
+                        .map(|s| normalised(&s.series, gamma)),
+                );
+            }
             let trials = split
                 .contact
                 .iter()
                 .map(|&i| (TrialSet::Protocol, &ds.contact[i]))
                 .chain(ds.unseen.iter().map(|t| (TrialSet::UnseenSpeed, t)))
                 .chain(ds.payload.iter().map(|(kg, t)| (TrialSet::Payload(*kg), t)))
-                .chain(ds.link.iter().map(|(_, t)| (TrialSet::Link, t)));
+                .chain(ds.link.iter().map(|(_, t)| (TrialSet::Link, t)))
+                .chain(ds.later.contact.iter().map(|t| (TrialSet::Later, t)));
             for (set, t) in trials {
                 if let Some(s) = scored.get(&t.file) {
                     let window = ds.window(t, g1_secs);
@@ -310,9 +343,17 @@ pub fn evaluate_seed(
             })
             .collect()
     };
+    let fa_of = |runs: &[ScoreSeries]| {
+        false_alarm_fraction_where(runs, 1.0, confirm.k, confirm.skip_secs, &|_, _| true)
+    };
     let pooled = |c: usize| {
         let all: Vec<ScoreSeries> = held[c].0.iter().chain(&held[c].1).cloned().collect();
-        false_alarm_fraction_where(&all, 1.0, confirm.k, confirm.skip_secs, &|_, _| true)
+        fa_of(&all)
+    };
+    let later_fa = |c: usize| {
+        let (task, broad) = &later_held[c];
+        let all: Vec<ScoreSeries> = task.iter().chain(broad).cloned().collect();
+        (fa_of(task), fa_of(broad), fa_of(&all))
     };
     SeedEval {
         gammas,
@@ -325,6 +366,7 @@ pub fn evaluate_seed(
         calibrated_fa_t: [pooled(0), pooled(1)],
         free_secs,
         predicted,
+        later_fa_t: [later_fa(0), later_fa(1)],
     }
 }
 

@@ -25,6 +25,7 @@ use copre_sim::RobotKind;
 use copre_sim::protocol::{Manifest, ManifestEntry, Role, RunKind};
 use serde::{Deserialize, Serialize};
 
+use crate::cmd_benchmark::ExtraTrials;
 use crate::report::results::MethodResult;
 
 /// Bootstrap resamples of every recall CI.
@@ -128,6 +129,23 @@ pub struct Split {
     pub contact: Vec<usize>,
 }
 
+/// The runs of a later session, recorded with the motors warm an hour after the calibration
+/// session ([`copre_sim::session`]); evaluated in every split.
+#[derive(Clone, Debug, Default)]
+pub struct LaterSessionRuns {
+    /// Every run's file, in the order they were made (a detector with bias tracking runs
+    /// through them in this order).
+    pub order: Vec<String>,
+    /// The task-matched contact-free runs.
+    pub task: Vec<String>,
+    /// The broad contact-free runs.
+    pub broad: Vec<String>,
+    /// The contact trials.
+    pub contact: Vec<ContactTrial>,
+    /// How long after the calibration session the session started, s.
+    pub after_secs: Option<f64>,
+}
+
 /// A recorded protocol, read.
 pub struct Dataset {
     /// The folder.
@@ -156,6 +174,8 @@ pub struct Dataset {
     /// Contact trials in which a link other than the end effector meets a box (evaluated in
     /// every split), each with that link's name.
     pub link: Vec<(String, ContactTrial)>,
+    /// The runs of a later session (empty without one).
+    pub later: LaterSessionRuns,
     /// The calibration splits.
     pub splits: Vec<Split>,
     /// The nominal chain.
@@ -185,18 +205,18 @@ fn trial_of(dir: &Path, e: &ManifestEntry) -> anyhow::Result<ContactTrial> {
 }
 
 impl Dataset {
-    /// Reads the protocol in `dir`, the unseen-speed trials listed in `extra`, the
-    /// payload-change runs listed in `payload` and the link-contact trials listed in `link`
-    /// (manifest entries of files in `dir`).
+    /// Reads the protocol in `dir` and the runs beyond it that `extra` lists (manifest entries
+    /// of files in `dir`): the unseen-speed trials, the payload-change runs, the link-contact
+    /// trials and the later session.
     ///
     /// # Errors
     /// A usage error naming the file for a missing or malformed manifest or recording.
-    pub fn read(
-        dir: &Path,
-        extra: &[ManifestEntry],
-        payload: &[ManifestEntry],
-        link: &[ManifestEntry],
-    ) -> anyhow::Result<Self> {
+    pub fn read(dir: &Path, extra_trials: &ExtraTrials) -> anyhow::Result<Self> {
+        let (extra, payload, link) = (
+            &extra_trials.files,
+            &extra_trials.payload,
+            &extra_trials.link,
+        );
         let manifest = Manifest::read(dir).map_err(crate::usage)?;
         let robot = copre_sim::protocol::robot_from_name(&manifest.robot).ok_or_else(|| {
             crate::usage(anyhow::anyhow!(
@@ -265,6 +285,22 @@ impl Dataset {
             let name = e.contact_link.clone().unwrap_or_else(|| "none".to_owned());
             link_trials.push((name, t));
         }
+        let mut later = LaterSessionRuns::default();
+        let mut later_free = Vec::new();
+        for e in &extra_trials.later {
+            later.order.push(e.file.clone());
+            match (e.role, e.kind) {
+                (Role::Contact, _) => later.contact.push(extra_trial(e)?),
+                (_, RunKind::Broad) => later.broad.push(e.file.clone()),
+                _ => later.task.push(e.file.clone()),
+            }
+            if e.role != Role::Contact {
+                later_free.push(e);
+            }
+            if let Some(a) = e.session_after_secs {
+                later.after_secs = Some(later.after_secs.map_or(a, |b: f64| b.min(a)));
+            }
+        }
         let payload_free: Vec<(f64, String)> = payload_free
             .into_iter()
             .map(|(kg, e)| -> anyhow::Result<(f64, String)> {
@@ -272,6 +308,9 @@ impl Dataset {
                 Ok((kg, e.file.clone()))
             })
             .collect::<anyhow::Result<_>>()?;
+        for e in later_free {
+            eval.insert(e.file.clone(), read(e)?);
+        }
         let files = |pred: &dyn Fn(&ManifestEntry) -> bool| -> Vec<String> {
             manifest
                 .files
@@ -353,6 +392,7 @@ impl Dataset {
             payload: payload_trials,
             payload_free,
             link: link_trials,
+            later,
             splits,
             chain,
         })
@@ -437,6 +477,8 @@ pub struct Variant {
     pub g1_window_secs: Option<f64>,
     /// A temporal filter of the score (the ablation's fast or slow variant).
     pub temporal: Option<TemporalFilter>,
+    /// Bias tracking with this time constant, s ([`copre_detector::drift`]; `None`: b fixed).
+    pub bias_tracking_secs: Option<f64>,
 }
 
 impl Variant {
@@ -451,6 +493,7 @@ impl Variant {
             rule: None,
             g1_window_secs: None,
             temporal: None,
+            bias_tracking_secs: None,
         }
     }
 }
@@ -519,9 +562,12 @@ pub fn run_variants(
             let t0 = Instant::now();
             let aggregation = v.aggregation.unwrap_or(trained.artifact.config.aggregation);
             unit = score_unit(aggregation, v.temporal);
-            let scored = if v.temporal.is_some() || aggregation.needs_joint_space() {
-                // The filter's normalisation and the joint-space statistics come from the
-                // training runs, as b and σ do.
+            let refit = v.temporal.is_some()
+                || aggregation.needs_joint_space()
+                || v.bias_tracking_secs.is_some();
+            let scored = if refit {
+                // The filter's normalisation, the joint-space statistics and the bias
+                // tracking's freeze level come from the training runs, as b and σ do.
                 let mut a = trained.artifact.clone();
                 let runs: Vec<&RunData> = ds.train.iter().collect();
                 a.set_aggregation(&ds.chain, aggregation, &runs)
@@ -530,6 +576,8 @@ pub fn run_variants(
                     a.set_temporal_filter(&ds.chain, filter, &runs)
                         .with_context(|| format!("fitting the {} filter", filter.name()))?;
                 }
+                a.set_bias_tracking(&ds.chain, v.bias_tracking_secs, &runs)
+                    .context("fitting the bias tracking's freeze level")?;
                 score_all(ds, &a, aggregation)?
             } else {
                 score_all(ds, &trained.artifact, aggregation)?

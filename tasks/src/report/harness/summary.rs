@@ -4,8 +4,8 @@ use copre_detector::metrics::{TrialOutcome, detection_rates, f90, recall_with_ci
 use copre_detector::operating::{OperatingPoint, REPORTED_BUDGETS, recall_at};
 
 use crate::report::results::{
-    CalibrationResult, Curve, GammaRecord, GroundTruthResult, LinkResult, MethodResult,
-    OperatingSummary, PayloadResult, PredictedFa, Summary, TrainInfo,
+    CalibrationResult, Curve, GammaRecord, GroundTruthResult, LaterResult, LinkResult,
+    MethodResult, OperatingSummary, PayloadResult, PredictedFa, Summary, TrainInfo,
 };
 
 use super::evaluation::payload_masses;
@@ -136,6 +136,7 @@ pub fn summarise(
             .collect();
         let ground_truth = GroundTruthResult {
             link: link_result(ds, &evals),
+            later: later_result(ds, &evals, per_seed, c),
             latency_ms: Summary::of(&vals(&|e| e.latency_secs.map(|s| s * 1e3))),
             force_at_detection_n: Summary::of(&vals(&|e| e.true_force_n)),
             angle_deg: Summary::of(&vals(&|e| e.angle_deg)),
@@ -250,6 +251,49 @@ pub fn summarise(
             pool_operating(&curves, Vec::new(), free_secs)
         }),
     }
+}
+
+/// The later session's detection and false alarms at calibration `c` (`None` without one).
+/// γ_T's prediction is set against the task-matched runs, γ_B's against all runs, as for the
+/// held-out runs.
+fn later_result(
+    ds: &Dataset,
+    evals: &[&Evaluation],
+    per_seed: &[SeedEval],
+    c: usize,
+) -> Option<LaterResult> {
+    let after_secs = ds.later.after_secs?;
+    let outcomes: Vec<TrialOutcome> = evals
+        .iter()
+        .filter(|e| e.set == TrialSet::Later)
+        .map(|e| e.outcome.clone())
+        .collect();
+    if outcomes.is_empty() {
+        return None;
+    }
+    let n = per_seed.len().max(1) as f64;
+    let mean = |f: &dyn Fn(&(f64, f64, f64)) -> f64| {
+        per_seed.iter().map(|s| f(&s.later_fa_t[c])).sum::<f64>() / n
+    };
+    let against = |s: &SeedEval| {
+        if c == 0 {
+            s.later_fa_t[c].0
+        } else {
+            s.later_fa_t[c].2
+        }
+    };
+    Some(LaterResult {
+        after_secs,
+        recall: recall_with_ci(&outcomes, BOOTSTRAP_RESAMPLES, 0.95, BOOTSTRAP_SEED),
+        fa_t_task: mean(&|f| f.0),
+        fa_t_broad: mean(&|f| f.1),
+        fa_t_all: mean(&|f| f.2),
+        seeds_inside: per_seed
+            .iter()
+            .filter(|s| (s.predicted[c].1..=s.predicted[c].2).contains(&against(s)))
+            .count(),
+        seeds: per_seed.len(),
+    })
 }
 
 /// The link-contact trials' detection at one calibration (`None` without such trials).
