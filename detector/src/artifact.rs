@@ -239,6 +239,20 @@ pub struct ModelArtifact {
     pub predictor: MethodPredictor,
 }
 
+/// Checks that a model may be written to the folder `dir`: it is new, empty or a model folder
+/// (which is replaced whole), not the current folder, and holds none of `inputs`.
+///
+/// # Errors
+/// [`Error::Data`] naming the folder and what is wrong.
+pub fn check_model_output(dir: &Path, inputs: &[&Path]) -> Result<()> {
+    copre_robot::output::check_model_dir(dir, &[CONFIG_FILE, WEIGHTS_FILE], inputs).map_err(
+        |message| Error::Data {
+            path: dir.to_path_buf(),
+            message,
+        },
+    )
+}
+
 /// SHA-256 of a text, lower-case hex.
 pub fn sha256_hex(text: &str) -> String {
     sha256_hex_bytes(text.as_bytes())
@@ -545,13 +559,29 @@ impl ModelArtifact {
                     .map(|r| r.path.clone())
                     .unwrap_or_default(),
                 message: format!(
-                    "no calibration run is longer than L + H = {} samples",
+                    "no calibration run has L + H = {} consecutive samples without a fault (a \
+                     gap, a reading out of the arm's range, a stuck reading); `copre detect` on \
+                     a run lists its faults",
                     self.config.window.span()
                 ),
             });
         }
         let confirm = self.config.confirm;
-        let gamma = calibrate_threshold(&series, rule, confirm).max(f64::MIN_POSITIVE);
+        let gamma = calibrate_threshold(&series, rule, confirm);
+        if !(gamma.is_finite() && gamma > f64::MIN_POSITIVE) {
+            return Err(Error::Data {
+                path: sets
+                    .first()
+                    .and_then(|(_, r)| r.first())
+                    .map(|r| r.path.clone())
+                    .unwrap_or_default(),
+                message: format!(
+                    "the calibration runs give a threshold of {gamma:e}: their scores are all \
+                     zero or not finite, so no threshold can be set on them (are the runs \
+                     recordings of this arm, with readings in its units?)"
+                ),
+            });
+        }
         let fa_t_per_set = sets
             .iter()
             .zip(&series)
@@ -636,6 +666,7 @@ impl ModelArtifact {
     /// checks ([`Error::OutOfRange`], [`Error::Artifact`], [`Error::BadWeight`]) naming the
     /// field, with nothing written.
     pub fn save(&self, dir: &Path) -> Result<()> {
+        check_model_output(dir, &[])?;
         let weights = self.predictor.weights_bytes()?;
         let config = self.config_for_weights(&dir.join(CONFIG_FILE), &weights)?;
         let parent = dir

@@ -62,6 +62,56 @@ pub enum FaultKind {
         /// Which reading.
         signal: FrozenSignal,
     },
+    /// One joint's reading stuck for `secs` (unchanged within [`STUCK_TOLERANCE`]) while
+    /// that joint's command moved (its torque), or while its own velocity reading said it
+    /// moved (its position): one motor that stopped updating.
+    StuckJoint {
+        /// The joint (0-based).
+        joint: usize,
+        /// Which reading.
+        signal: FrozenSignal,
+        /// How long, s.
+        secs: f64,
+    },
+    /// A reading outside what the arm can do: beyond twice the joint's URDF limit (position
+    /// by more than 0.5 rad, velocity, effort), or a position step faster than that speed.
+    OutOfRange {
+        /// The joint (0-based).
+        joint: usize,
+        /// Which reading.
+        signal: RangeSignal,
+        /// The value (rad, rad/s, N·m).
+        value: f64,
+        /// The bound it broke (same unit).
+        bound: f64,
+    },
+    /// The model's score is not finite: an input far outside its training data.
+    NonFiniteScore,
+}
+
+/// Which reading of a [`FaultKind::OutOfRange`] fault.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RangeSignal {
+    /// The position, rad.
+    Position,
+    /// The velocity reading, rad/s.
+    Velocity,
+    /// The position's change over one sample, as a speed, rad/s.
+    PositionStep,
+    /// The torque reading, N·m.
+    Torque,
+}
+
+impl std::fmt::Display for RangeSignal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Position => "position (rad)",
+            Self::Velocity => "velocity (rad/s)",
+            Self::PositionStep => "position step as a speed (rad/s)",
+            Self::Torque => "torque (N·m)",
+        })
+    }
 }
 
 /// Which reading of a [`FaultKind::Frozen`] fault stopped changing.
@@ -71,12 +121,15 @@ pub enum FaultKind {
 pub enum FrozenSignal {
     /// The torque reading.
     Tau,
+    /// The position reading.
+    Position,
 }
 
 impl std::fmt::Display for FrozenSignal {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
             Self::Tau => "torque",
+            Self::Position => "position",
         })
     }
 }
@@ -105,6 +158,30 @@ impl std::fmt::Display for FaultKind {
                 f,
                 "the measured {signal} has not changed for {secs:.2} s while the commands moved \
                  (a driver that stopped updating)"
+            ),
+            Self::StuckJoint {
+                joint,
+                signal,
+                secs,
+            } => write!(
+                f,
+                "joint {}'s {signal} reading has not changed for {secs:.2} s while the joint \
+                 moved (a motor that stopped updating)",
+                joint + 1
+            ),
+            Self::OutOfRange {
+                joint,
+                signal,
+                value,
+                bound,
+            } => write!(
+                f,
+                "joint {}'s {signal} reads {value:.4e}, beyond the arm's bound {bound:.4} (a \
+                 glitch, a wrong unit or sign, or a model of another arm)",
+                joint + 1
+            ),
+            Self::NonFiniteScore => f.write_str(
+                "the model's score is not finite (an input far outside its training data)",
             ),
         }
     }
@@ -183,6 +260,164 @@ impl Freeze {
     }
 }
 
+/// A reading that changes by no more than this (N·m, rad) is unchanged for
+/// [`FaultKind::StuckJoint`]: far below any real sensor's resolution, so a value that flickers
+/// in its last bits counts as stuck.
+pub const STUCK_TOLERANCE: f64 = 1e-6;
+
+/// How long one joint's reading may stay stuck while the joint moves before it is a
+/// [`FaultKind::StuckJoint`] fault, s (a live current-derived torque with a few quantisation
+/// steps of noise repeats for half a second with a probability below 1e-10).
+pub const STUCK_JOINT_SECS: f64 = 0.5;
+
+/// A velocity reading above this means the joint moved, rad/s (over
+/// [`STUCK_JOINT_SECS`] the position would change by 0.025 rad, many encoder steps).
+const MOVING_RAD_S: f64 = 0.05;
+
+/// One joint's stuck-reading state.
+#[derive(Clone, Debug, Default)]
+struct JointStuck {
+    /// The torque reading the current stretch holds and the joint's command then.
+    tau: Option<(f64, f64, f64)>,
+    /// Since when the joint's command has moved during that stretch (the time at rest does
+    /// not count).
+    moving_since: Option<f64>,
+    /// The largest torque magnitude read so far (a motor pressing at its saturation holds it).
+    max_abs_tau: f64,
+    /// The position reading the current stretch holds and since when, while the velocity
+    /// reading says the joint moves.
+    q: Option<(f64, f64)>,
+}
+
+impl JointStuck {
+    /// Updates with one joint's reading and command; the stuck signal and for how long, past
+    /// the bound.
+    fn check(
+        &mut self,
+        t: f64,
+        reading: [f64; 3],
+        command: [f64; 2],
+    ) -> Option<(FrozenSignal, f64)> {
+        let [q, qd, tau] = reading;
+        let [q_cmd, qd_cmd] = command;
+        self.max_abs_tau = self.max_abs_tau.max(tau.abs());
+        let mut verdict = None;
+        match self.tau {
+            Some((v, c, cd)) if (tau - v).abs() <= STUCK_TOLERANCE => {
+                let moved =
+                    (q_cmd - c).abs() > STUCK_TOLERANCE || (qd_cmd - cd).abs() > STUCK_TOLERANCE;
+                if moved && self.moving_since.is_none() {
+                    self.moving_since = Some(t);
+                }
+                let saturated = tau.abs() >= self.max_abs_tau && tau.abs() > 0.0;
+                if let Some(since) = self
+                    .moving_since
+                    .filter(|s| !saturated && t - s >= STUCK_JOINT_SECS)
+                {
+                    verdict = Some((FrozenSignal::Tau, t - since));
+                }
+            }
+            _ => {
+                self.tau = Some((tau, q_cmd, qd_cmd));
+                self.moving_since = None;
+            }
+        }
+        match self.q {
+            Some((v, since)) if (q - v).abs() <= STUCK_TOLERANCE && qd.abs() >= MOVING_RAD_S => {
+                if verdict.is_none() && t - since >= STUCK_JOINT_SECS {
+                    verdict = Some((FrozenSignal::Position, t - since));
+                }
+            }
+            _ if qd.abs() >= MOVING_RAD_S => self.q = Some((q, t)),
+            _ => self.q = None,
+        }
+        verdict
+    }
+}
+
+/// The arm's bounds on what a reading can be, per joint, from the URDF's limits: a position
+/// more than [`POSITION_MARGIN_RAD`] outside the limits, a speed or torque above twice its
+/// limit plus one unit. Bounds a URDF leaves infinite, zero or absent are not checked.
+#[derive(Clone, Debug)]
+struct Ranges {
+    position: Vec<(f64, f64)>,
+    velocity: Vec<f64>,
+    torque: Vec<f64>,
+}
+
+/// How far a position may read outside its URDF limits before it is out of range, rad (an
+/// arm's end stops and calibration offsets lie well inside this).
+pub const POSITION_MARGIN_RAD: f64 = 0.5;
+
+impl Ranges {
+    fn of(limits: &copre_robot::JointLimits) -> Self {
+        let bound = |x: f64| {
+            if x.is_finite() && x > 0.0 {
+                2.0 * x + 1.0
+            } else {
+                f64::INFINITY
+            }
+        };
+        Self {
+            position: limits
+                .joints
+                .iter()
+                .map(|l| {
+                    if l.lower_rad.is_finite()
+                        && l.upper_rad.is_finite()
+                        && l.lower_rad < l.upper_rad
+                    {
+                        (
+                            l.lower_rad - POSITION_MARGIN_RAD,
+                            l.upper_rad + POSITION_MARGIN_RAD,
+                        )
+                    } else {
+                        (f64::NEG_INFINITY, f64::INFINITY)
+                    }
+                })
+                .collect(),
+            velocity: limits
+                .joints
+                .iter()
+                .map(|l| bound(l.velocity_rad_s))
+                .collect(),
+            torque: limits.joints.iter().map(|l| bound(l.effort_nm)).collect(),
+        }
+    }
+
+    /// The first reading of `s` out of range (`prev`: the previous good sample, for the step).
+    fn check(&self, s: &Sample, prev: Option<&Sample>) -> Option<FaultKind> {
+        let st = &s.state;
+        for j in 0..self.torque.len().min(st.q_rad.len()) {
+            let out = |signal, value: f64, bound: f64| FaultKind::OutOfRange {
+                joint: j,
+                signal,
+                value,
+                bound,
+            };
+            let (lo, hi) = self.position[j];
+            if !(lo..=hi).contains(&st.q_rad[j]) {
+                let bound = if st.q_rad[j] < lo { lo } else { hi };
+                return Some(out(RangeSignal::Position, st.q_rad[j], bound));
+            }
+            if st.qd_rad_s[j].abs() > self.velocity[j] {
+                return Some(out(RangeSignal::Velocity, st.qd_rad_s[j], self.velocity[j]));
+            }
+            if st.tau_nm[j].abs() > self.torque[j] {
+                return Some(out(RangeSignal::Torque, st.tau_nm[j], self.torque[j]));
+            }
+            if let Some(p) = prev {
+                let dt = st.t_secs - p.state.t_secs;
+                let speed = (st.q_rad[j] - p.state.q_rad[j]).abs() / dt;
+                if dt > 0.0 && speed > self.velocity[j] {
+                    return Some(out(RangeSignal::PositionStep, speed, self.velocity[j]));
+                }
+            }
+        }
+        None
+    }
+}
+
 /// Checks samples for faults and tracks the length of the current good history.
 #[derive(Clone, Debug)]
 struct Gate {
@@ -191,6 +426,12 @@ struct Gate {
     last_t: Option<f64>,
     frozen_secs: f64,
     freeze: Freeze,
+    /// Per-joint stuck readings.
+    stuck: Vec<JointStuck>,
+    /// The arm's bounds (`None`: unchecked).
+    ranges: Option<Ranges>,
+    /// The previous sample that passed every check.
+    prev: Option<Sample>,
 }
 
 impl Gate {
@@ -227,15 +468,63 @@ impl Gate {
                 }),
                 _ => match self.freeze.check(s, t, self.frozen_secs) {
                     Some((signal, secs)) => Err(FaultKind::Frozen { secs, signal }),
-                    None => Ok(()),
+                    None => self.check_joints(s),
                 },
             }
         };
+        if verdict.is_ok() {
+            self.prev = Some(s.clone());
+        }
         // A stale time never moves the clock back; any other finite time is the latest seen.
         if t.is_finite() && self.last_t.is_none_or(|last| t > last) {
             self.last_t = Some(t);
         }
         verdict
+    }
+}
+
+impl Gate {
+    /// A gate for `joints` joints at the sample period `period_secs`, with the arm's bounds.
+    fn new(joints: usize, period_secs: f64, limits: Option<&copre_robot::JointLimits>) -> Self {
+        Self {
+            joints,
+            max_gap_secs: GAP_PERIODS * period_secs,
+            last_t: None,
+            frozen_secs: FROZEN_SIGNAL_SECS,
+            freeze: Freeze::default(),
+            stuck: vec![JointStuck::default(); joints],
+            ranges: limits.filter(|l| l.dof() == joints).map(Ranges::of),
+            prev: None,
+        }
+    }
+
+    /// The per-joint checks of a sample that passed the others: out-of-range readings, then a
+    /// stuck joint.
+    fn check_joints(&mut self, s: &Sample) -> std::result::Result<(), FaultKind> {
+        if let Some(fault) = self
+            .ranges
+            .as_ref()
+            .and_then(|r| r.check(s, self.prev.as_ref()))
+        {
+            return Err(fault);
+        }
+        let (st, c) = (&s.state, &s.command);
+        let mut fault = None;
+        for (j, stuck) in self.stuck.iter_mut().enumerate() {
+            let v = stuck.check(
+                st.t_secs,
+                [st.q_rad[j], st.qd_rad_s[j], st.tau_nm[j]],
+                [c.q_rad[j], c.qd_rad_s[j]],
+            );
+            if let (None, Some((signal, secs))) = (&fault, v) {
+                fault = Some(FaultKind::StuckJoint {
+                    joint: j,
+                    signal,
+                    secs,
+                });
+            }
+        }
+        fault.map_or(Ok(()), Err)
     }
 }
 
@@ -352,13 +641,11 @@ fn parts(artifact: &ModelArtifact, chain: &Chain) -> Result<Parts> {
     let c = &artifact.config;
     artifact.check_joints(std::path::Path::new("the chain"), &chain.joint_names())?;
     Ok(Parts {
-        gate: Gate {
-            joints: c.joint_names.len(),
-            max_gap_secs: GAP_PERIODS * c.sample_period_secs,
-            last_t: None,
-            frozen_secs: FROZEN_SIGNAL_SECS,
-            freeze: Freeze::default(),
-        },
+        gate: Gate::new(
+            c.joint_names.len(),
+            c.sample_period_secs,
+            Some(&chain.limits()),
+        ),
         scorer: Scorer {
             stats: c.residual.clone(),
             damping: c.damping,
@@ -462,6 +749,11 @@ impl StreamingDetector {
             .predictor
             .predict_torque_one(self.history.make_contiguous())?;
         let (v, f) = self.parts.scorer.score(&self.chain, s, &tau_hat)?;
+        if !v.is_finite() {
+            self.confirm.count = 0;
+            out.decision = Decision::Fault(FaultKind::NonFiniteScore);
+            return Ok(out);
+        }
         out.score = Some(v);
         out.normalized = Some(v / self.confirm.gamma);
         out.force_world_n = f;
@@ -531,6 +823,13 @@ fn evaluate_with(
             continue;
         };
         let (v, f) = p.scorer.score(chain, &samples[i], &tau_hat)?;
+        if !v.is_finite() {
+            if let Some(c) = &mut p.confirm {
+                c.count = 0;
+            }
+            out.decision = Decision::Fault(FaultKind::NonFiniteScore);
+            continue;
+        }
         out.score = Some(v);
         out.force_world_n = f;
         out.decision = match &mut p.confirm {
@@ -573,6 +872,17 @@ fn gate_run(p: &mut Parts, samples: &[Sample]) -> (Vec<DetectorOutput>, Vec<usiz
         outs.push(out);
     }
     (outs, ends)
+}
+
+/// The faults the detector's gate finds in a run, with their sample indices, for `chain` at the
+/// sample period `period_secs`: what [`evaluate_run`] reports as faults, without a model.
+pub fn gate_faults(chain: &Chain, period_secs: f64, samples: &[Sample]) -> Vec<(usize, FaultKind)> {
+    let mut gate = Gate::new(chain.dof(), period_secs, Some(&chain.limits()));
+    samples
+        .iter()
+        .enumerate()
+        .filter_map(|(i, s)| gate.check(s).err().map(|k| (i, k)))
+        .collect()
 }
 
 /// The bias-corrected residuals `τ − τ̂ − b` (N·m) at every sample the detector scores in a
@@ -654,13 +964,7 @@ mod tests {
     use super::*;
 
     fn gate() -> Gate {
-        Gate {
-            joints: 2,
-            max_gap_secs: 0.03,
-            last_t: None,
-            frozen_secs: FROZEN_SIGNAL_SECS,
-            freeze: Freeze::default(),
-        }
+        Gate::new(2, 0.01, None)
     }
 
     /// A sample at `t` whose readings change with `k` (as a live driver's do), those named in
@@ -671,7 +975,8 @@ mod tests {
         let (x, y) = (at("tau"), at("q"));
         s.state.tau_nm = vec![x, -x];
         s.state.q_rad = vec![y, 2.0 * y];
-        s.state.qd_rad_s = vec![0.1 + y, 0.0];
+        // A position held by stiction reads no velocity.
+        s.state.qd_rad_s = vec![if frozen.contains(&"q") { 0.0 } else { 0.1 + y }, 0.0];
         if !still {
             s.command.q_rad = vec![1e-3 * k as f64, 0.0];
         }
@@ -739,6 +1044,115 @@ mod tests {
                     .is_ok()
             );
         }
+    }
+
+    /// One motor stuck while the others update (its torque flickering in the last bits, or its
+    /// position stuck while its velocity reading says it moves) is a fault within
+    /// [`STUCK_JOINT_SECS`] plus a sample; a torque held at the largest value read (a motor
+    /// pressing at saturation) is not; readings beyond the URDF's limits are out of range.
+    #[test]
+    fn a_stuck_joint_and_an_impossible_reading_are_faults() {
+        let dt = 0.02;
+        let moving = |t: f64| {
+            let mut s = sample(t);
+            s.state.q_rad = vec![0.3 * t, -0.2 * t];
+            s.state.qd_rad_s = vec![0.3, -0.2];
+            s.state.tau_nm = vec![(7.0 * t).sin(), (5.0 * t).cos()];
+            s.command.q_rad = vec![0.3 * t, -0.2 * t];
+            s
+        };
+        let first_fault = |edit: &dyn Fn(&mut Sample, f64)| {
+            let mut g = gate();
+            (0..100).find_map(|k| {
+                let t = k as f64 * dt;
+                let mut s = moving(t);
+                edit(&mut s, t);
+                g.check(&s).err().map(|f| (t, f))
+            })
+        };
+        // Joint 2's torque stuck from 0.5 s, flickering by 1e-9 N·m.
+        let (t, f) = first_fault(&|s, t| {
+            if t >= 0.5 {
+                s.state.tau_nm[1] = 0.4 + 1e-9 * (t * 100.0).round() % 2.0;
+            }
+        })
+        .expect("a stuck torque");
+        assert!(
+            matches!(
+                f,
+                FaultKind::StuckJoint {
+                    joint: 1,
+                    signal: FrozenSignal::Tau,
+                    ..
+                }
+            ),
+            "{f:?}"
+        );
+        assert!(t - 0.5 <= STUCK_JOINT_SECS + dt + 1e-9, "{t}");
+        // Joint 1's position stuck while its velocity reads 0.3 rad/s.
+        let (_, f) = first_fault(&|s, t| {
+            if t >= 0.5 {
+                s.state.q_rad[0] = 0.15;
+            }
+        })
+        .expect("a stuck position");
+        assert!(
+            matches!(
+                f,
+                FaultKind::StuckJoint {
+                    joint: 0,
+                    signal: FrozenSignal::Position,
+                    ..
+                }
+            ),
+            "{f:?}"
+        );
+        // Saturated: the torque climbs to 2 N·m and holds there.
+        assert!(
+            first_fault(&|s, t| s.state.tau_nm[1] = (4.0 * t).min(2.0)).is_none(),
+            "a saturated motor is not stuck"
+        );
+        // Out of range against limits ±1 rad, 2 rad/s, 3 N·m.
+        let limits = copre_robot::JointLimits {
+            joints: (0..2)
+                .map(|j| copre_robot::JointLimit {
+                    name: format!("j{j}"),
+                    lower_rad: -1.0,
+                    upper_rad: 1.0,
+                    velocity_rad_s: 2.0,
+                    effort_nm: 3.0,
+                })
+                .collect(),
+        };
+        let check = |edit: &dyn Fn(&mut Sample)| {
+            let mut g = Gate::new(2, 0.01, Some(&limits));
+            assert!(g.check(&sample(0.0)).is_ok());
+            let mut s = sample(0.01);
+            edit(&mut s);
+            g.check(&s).err()
+        };
+        assert_eq!(check(&|_| {}), None);
+        let signal = |f: Option<FaultKind>| match f {
+            Some(FaultKind::OutOfRange { signal, .. }) => Some(signal),
+            _ => None,
+        };
+        assert_eq!(
+            signal(check(&|s| s.state.tau_nm[0] = 1e20)),
+            Some(RangeSignal::Torque)
+        );
+        assert_eq!(
+            signal(check(&|s| s.state.q_rad[1] = 1.6)),
+            Some(RangeSignal::Position)
+        );
+        assert_eq!(
+            signal(check(&|s| s.state.qd_rad_s[1] = -6.0)),
+            Some(RangeSignal::Velocity)
+        );
+        // 0.2 rad in 10 ms is 20 rad/s, over the 5 rad/s bound.
+        assert_eq!(
+            signal(check(&|s| s.state.q_rad[0] = 0.2)),
+            Some(RangeSignal::PositionStep)
+        );
     }
 
     fn sample(t: f64) -> Sample {

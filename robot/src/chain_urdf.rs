@@ -16,6 +16,31 @@ use crate::{Error, JointLimit, JointLimits, Result};
 /// the only leaf below the base). `origin` names the text in errors. Unless
 /// `options.allow_nonphysical`, every link's inertial and the moving joints' limits must be
 /// physical ([`crate::physical`]).
+/// The largest joint offset copre accepts, m (no arm is near this size; larger values are a
+/// typo or a unit error, and overflow the dynamics).
+pub const MAX_JOINT_OFFSET_M: f64 = 100.0;
+
+/// Checks a joint's origin: finite, within [`MAX_JOINT_OFFSET_M`], finite angles.
+fn check_origin(joint: &str, origin: &urdf_rs::Pose) -> std::result::Result<(), String> {
+    let xyz = origin.xyz.0;
+    let rpy = origin.rpy.0;
+    let length = xyz.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if !(length.is_finite() && length <= MAX_JOINT_OFFSET_M) {
+        return Err(format!(
+            "joint `{joint}` origin xyz `{} {} {}`: expected an offset of at most \
+             {MAX_JOINT_OFFSET_M} m",
+            xyz[0], xyz[1], xyz[2]
+        ));
+    }
+    if !rpy.iter().all(|v| v.is_finite() && v.abs() <= 1e3) {
+        return Err(format!(
+            "joint `{joint}` origin rpy `{} {} {}`: expected finite angles, rad",
+            rpy[0], rpy[1], rpy[2]
+        ));
+    }
+    Ok(())
+}
+
 pub(crate) fn load(
     urdf_text: &str,
     origin: &str,
@@ -68,6 +93,7 @@ pub(crate) fn load(
     for (k, &j) in path.iter().enumerate() {
         let joint = &robot.joints[j];
         let child = tree.child_of(j);
+        check_origin(&joint.name, &joint.origin).map_err(err)?;
         let joint_origin = pose(&joint.origin);
         let kind = match joint.joint_type {
             urdf_rs::JointType::Fixed => None,
@@ -93,8 +119,19 @@ pub(crate) fn load(
             }
             Some(kind) => {
                 let parent_from_joint = body_from_frame * joint_origin;
-                let axis = UnitVector3::try_new(Vector3::from(joint.axis.xyz.0), 1e-9)
-                    .ok_or_else(|| err(format!("joint `{}` has a zero axis", joint.name)))?;
+                let raw = Vector3::from(joint.axis.xyz.0);
+                let axis = UnitVector3::try_new(raw, 1e-9)
+                    .filter(|a| {
+                        raw.iter().all(|x| x.is_finite())
+                            && a.iter().all(|x| x.is_finite())
+                            && (a.norm() - 1.0).abs() < 1e-9
+                    })
+                    .ok_or_else(|| {
+                        err(format!(
+                            "joint `{}` axis `{} {} {}`: expected a finite, non-zero direction",
+                            joint.name, raw.x, raw.y, raw.z
+                        ))
+                    })?;
                 let limit = joint_limit(joint, kind).map_err(err)?;
                 if physical {
                     physical::check_limit(origin, &limit, kind == JointKind::Revolute)?;
@@ -547,7 +584,17 @@ mod tests {
             r#"<joint name="j1" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 0"/>{REV}</joint>"#
         ));
         let e = Chain::from_urdf_str(&zero_axis, "x.urdf", Some("base"), Some("a")).unwrap_err();
-        assert!(e.to_string().contains("zero axis"), "{e}");
+        assert!(e.to_string().contains("non-zero direction"), "{e}");
+        // An axis whose squared length overflows normalises to nothing (a dead joint).
+        let huge_axis = urdf(&format!(
+            r#"<joint name="j1" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 1e200 1e200"/>{REV}</joint>"#
+        ));
+        assert!(Chain::from_urdf_str(&huge_axis, "x.urdf", Some("base"), Some("a")).is_err());
+        let far = urdf(&format!(
+            r#"<joint name="j1" type="revolute"><parent link="base"/><child link="a"/><origin xyz="1e308 0 0"/><axis xyz="0 0 1"/>{REV}</joint>"#
+        ));
+        let e = Chain::from_urdf_str(&far, "x.urdf", Some("base"), Some("a")).unwrap_err();
+        assert!(e.to_string().contains("at most 100 m"), "{e}");
     }
 
     #[test]

@@ -18,6 +18,7 @@ mod kinematics;
 pub mod math;
 pub mod models;
 pub mod motor_codec;
+pub mod output;
 mod physical;
 pub mod recording;
 pub mod replay;

@@ -29,6 +29,18 @@ impl ChainOptions {
     }
 }
 
+/// The heaviest link copre accepts as physical, kg.
+const MAX_LINK_MASS_KG: f64 = 1e4;
+/// The farthest centre of mass from its link frame copre accepts as physical, m.
+const MAX_COM_OFFSET_M: f64 = 10.0;
+/// The largest inertia element copre accepts as physical, kg·m².
+const MAX_MOMENT_KG_M2: f64 = 1e4;
+/// The largest joint speed and effort limits copre accepts as physical (rad/s, N·m), and the
+/// largest position bound (rad).
+const MAX_VELOCITY_RAD_S: f64 = 1e4;
+const MAX_EFFORT_NM: f64 = 1e6;
+const MAX_POSITION_RAD: f64 = 1e4;
+
 /// Relative tolerance of the inertia checks (rounding in a URDF's printed moments).
 const INERTIA_RTOL: f64 = 1e-6;
 
@@ -67,6 +79,38 @@ pub(crate) fn check_inertial(origin: &str, link: &urdf_rs::Link) -> Result<()> {
             i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz
         )
     };
+    let com = inertial.origin.xyz.0;
+    let com_m = com.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if !(mass.is_finite() && mass <= MAX_LINK_MASS_KG) {
+        return Err(nonphysical(
+            origin,
+            element(),
+            "mass",
+            mass,
+            "a link mass of at most 10 000 kg",
+        ));
+    }
+    if !(com_m.is_finite() && com_m <= MAX_COM_OFFSET_M) {
+        return Err(nonphysical(
+            origin,
+            element(),
+            "origin xyz",
+            format!("{} {} {}", com[0], com[1], com[2]),
+            "a centre of mass within 10 m of the link frame",
+        ));
+    }
+    if !m
+        .iter()
+        .all(|v| v.is_finite() && v.abs() <= MAX_MOMENT_KG_M2)
+    {
+        return Err(nonphysical(
+            origin,
+            element(),
+            "inertia",
+            written(),
+            "finite moments of at most 10 000 kg·m²",
+        ));
+    }
     if mass <= 0.0 {
         if m.iter().any(|v| *v != 0.0) {
             return Err(nonphysical(
@@ -113,32 +157,37 @@ pub(crate) fn check_limit(origin: &str, limit: &JointLimit, bounded: bool) -> Re
     if bounded
         && !(limit.lower_rad.is_finite()
             && limit.upper_rad.is_finite()
-            && limit.lower_rad < limit.upper_rad)
+            && limit.lower_rad < limit.upper_rad
+            && limit.lower_rad.abs().max(limit.upper_rad.abs()) <= MAX_POSITION_RAD)
     {
         return Err(nonphysical(
             origin,
             element(),
             "lower, upper",
             format!("{}, {}", limit.lower_rad, limit.upper_rad),
-            "finite bounds with lower < upper, rad",
+            "finite bounds with lower < upper, within ±10 000 rad",
         ));
     }
     let unlimited = limit.velocity_rad_s == f64::INFINITY && limit.effort_nm == f64::INFINITY;
     if !bounded && unlimited {
         return Ok(());
     }
-    for (field, v) in [
-        ("velocity", limit.velocity_rad_s),
-        ("effort", limit.effort_nm),
+    for (field, v, max, expected) in [
+        (
+            "velocity",
+            limit.velocity_rad_s,
+            MAX_VELOCITY_RAD_S,
+            "a finite value > 0, at most 10 000 rad/s",
+        ),
+        (
+            "effort",
+            limit.effort_nm,
+            MAX_EFFORT_NM,
+            "a finite value > 0, at most 1 000 000 N·m",
+        ),
     ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(nonphysical(
-                origin,
-                element(),
-                field,
-                v,
-                "a finite value > 0",
-            ));
+        if !(v.is_finite() && v > 0.0 && v <= max) {
+            return Err(nonphysical(origin, element(), field, v, expected));
         }
     }
     Ok(())

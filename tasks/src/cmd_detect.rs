@@ -175,6 +175,39 @@ fn refuse_contact_trials(files: &[(PathBuf, Option<String>)], use_: &str) -> any
 
 /// Refuses a recording too short for the model to confirm any contact: "0 contact events"
 /// for it would read as a clean run when nothing could have been detected.
+/// Refuses training data with a reading the arm cannot produce (beyond its URDF's limits) or a
+/// non-finite one: a predictor trained on it learns the glitch, and its normalisation breaks.
+fn refuse_out_of_range<'a>(
+    chain: &Chain,
+    runs: impl Iterator<Item = &'a RunData>,
+) -> anyhow::Result<()> {
+    for run in runs {
+        let faults =
+            copre_detector::stream::gate_faults(chain, run.meta.sample_period_secs, &run.samples);
+        let bad = faults.iter().find(|(_, k)| {
+            matches!(
+                k,
+                copre_detector::FaultKind::OutOfRange { .. } | copre_detector::FaultKind::NonFinite
+            )
+        });
+        if let Some((i, kind)) = bad {
+            let n = faults
+                .iter()
+                .filter(|(_, k)| std::mem::discriminant(k) == std::mem::discriminant(kind))
+                .count();
+            return Err(usage(anyhow::anyhow!(
+                "{}: sample {} (t = {:.3} s): {kind}; {n} sample(s) like it. Training needs \
+                 clean contact-free logs: cut or repair these samples (or fix the map's sign and \
+                 scale) and train again",
+                run.path.display(),
+                i,
+                run.samples[*i].state.t_secs
+            )));
+        }
+    }
+    Ok(())
+}
+
 pub(crate) fn check_long_enough(artifact: &ModelArtifact, run: &RunData) -> anyhow::Result<()> {
     let need = artifact.min_samples_to_confirm();
     let got = run.samples.len();
@@ -294,6 +327,16 @@ fn model_check(chain: &Chain, runs: &[RunData], ignore: bool) -> anyhow::Result<
 
 /// `copre train`.
 pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
+    if a.epochs == 0 {
+        return Err(usage(anyhow::anyhow!(
+            "--epochs 0 would write an untrained model; give at least 1"
+        )));
+    }
+    if a.horizon == Some(0) {
+        return Err(usage(anyhow::anyhow!(
+            "--horizon 0: the predictor looks at least 1 sample ahead; give at least 1"
+        )));
+    }
     if let Some(secs) = a
         .track_bias
         .filter(|s| !(s.is_finite() && *s > 0.0 && *s <= 1e6))
@@ -327,12 +370,19 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
             va.len()
         )));
     }
+    {
+        let mut inputs: Vec<&Path> = tr.iter().chain(&va).map(|(p, _)| p.as_path()).collect();
+        inputs.extend(a.data.iter().map(PathBuf::as_path));
+        copre_detector::artifact::check_model_output(&a.out, &inputs)
+            .map_err(|e| usage(anyhow::anyhow!("--out {e}")))?;
+    }
     refuse_contact_trials(&tr, "training")?;
     refuse_contact_trials(&va, "validation")?;
     let train_runs = read_runs(&tr)?;
     let val_runs = read_runs(&va)?;
     let options = ChainOptions::default().with_allow_nonphysical(a.allow_nonphysical);
     let chain = chain_of(&train_runs[0], a.base.as_deref(), a.tip.as_deref(), options)?;
+    refuse_out_of_range(&chain, train_runs.iter().chain(&val_runs))?;
     model_check(&chain, &train_runs, a.ignore_model_check)?;
     let method: Method = a
         .method
@@ -455,6 +505,9 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The largest false-alarm budget `--rule fa-budget=` takes (exclusive).
+const MAX_FA_BUDGET: f64 = 0.5;
+
 pub(crate) fn parse_rule(text: &str) -> anyhow::Result<CalibrationRule> {
     if text == "zero-alarm" {
         return Ok(CalibrationRule::ZeroAlarm);
@@ -470,9 +523,19 @@ pub(crate) fn parse_rule(text: &str) -> anyhow::Result<CalibrationRule> {
         None => (p, 1.0),
     };
     let v: f64 = num.parse().map_err(|_| bad())?;
+    if scale == 1.0 && v >= 1.0 {
+        return Err(usage(anyhow::anyhow!(
+            "--rule `{text}`: a budget without `%` is a fraction below 1; write fa-budget={v}% \
+             for {v} percent"
+        )));
+    }
     let budget = v * scale;
-    if !(0.0..=1.0).contains(&budget) {
-        return Err(bad());
+    if !(0.0..MAX_FA_BUDGET).contains(&budget) {
+        return Err(usage(anyhow::anyhow!(
+            "--rule `{text}`: expected a false-alarm budget from 0 % up to (not including) \
+             {:.0} %; a detector alarming that often tells nothing",
+            100.0 * MAX_FA_BUDGET
+        )));
     }
     Ok(CalibrationRule::FaBudget { budget })
 }
@@ -536,6 +599,17 @@ pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
 
 /// What the calibration predicts for new contact-free data, and its warnings.
 fn print_prediction(p: &FaPrediction) {
+    if p.resamples == 0 {
+        println!(
+            "  no prediction for new contact-free data: {} segment(s) of {:.0} s are too few to \
+             resample ({:.0} s monitored); calibrate on longer runs",
+            p.segments, p.segment_secs, p.monitored_secs
+        );
+        for w in &p.warnings {
+            println!("  warning: {w}");
+        }
+        return;
+    }
     println!(
         "  expected on new contact-free data like these: FA_t {:.3} % (95 % interval {:.3}–{:.3} %), \
          {:.1} alarms per hour (95 % interval {:.1}–{:.1} per hour)",
@@ -558,6 +632,10 @@ fn print_prediction(p: &FaPrediction) {
 
 /// `copre detect`.
 pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
+    if let Some(out) = &a.out {
+        let model = copre_tasks::model_files(&a.model);
+        copre_tasks::check_output("--out", out, &[&a.file, &model[0], &model[1]])?;
+    }
     let artifact = ModelArtifact::load(&a.model).map_err(usage)?;
     let gamma = artifact
         .config

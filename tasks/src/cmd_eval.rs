@@ -207,6 +207,12 @@ pub fn label_words(blips: usize, min_event_secs: f64, short: usize, k: usize) ->
 
 /// `copre eval`.
 pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
+    if let Some(json) = &a.json {
+        let model = copre_tasks::model_files(&a.model);
+        let mut inputs: Vec<&std::path::Path> = a.files.iter().map(PathBuf::as_path).collect();
+        inputs.extend(model.iter().map(PathBuf::as_path));
+        copre_tasks::check_output("--json", json, &inputs)?;
+    }
     let artifact = ModelArtifact::load(&a.model).map_err(usage)?;
     let cal = artifact.config.calibration.clone().ok_or_else(|| {
         usage(anyhow::anyhow!(

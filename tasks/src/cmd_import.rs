@@ -420,6 +420,16 @@ pub(crate) fn read_inputs(
 
 /// `copre import csv`.
 pub fn import_csv(a: &CsvArgs) -> anyhow::Result<ExitCode> {
+    let mut inputs: Vec<&std::path::Path> = a.inputs.iter().map(PathBuf::as_path).collect();
+    inputs.extend([a.map.as_path(), a.urdf.as_path()]);
+    if let Some(out) = &a.out {
+        copre_tasks::check_output("--out", out, &inputs)?;
+    }
+    if let Some(w) = &a.write_urdf {
+        let mut all = inputs.clone();
+        all.extend(a.out.as_deref());
+        copre_tasks::check_output("--write-urdf", w, &all)?;
+    }
     let mut map = ImportMap::read(&a.map)?;
     let chain = Chain::from_urdf_file_with(
         &a.urdf,

@@ -74,6 +74,8 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
                 m.push(".map.toml");
                 m.into()
             });
+            copre_tasks::check_output("--out", &out, &[&file, &map])?;
+            copre_tasks::check_output("--map", &map, &[&file, &out])?;
             let rows = export(&file, &out, &map)?;
             println!(
                 "wrote {rows} rows to {} and its import map to {}",
@@ -109,6 +111,11 @@ fn check(
     load: bool,
     write_urdf: Option<&Path>,
 ) -> anyhow::Result<ExitCode> {
+    if let Some(w) = write_urdf {
+        let mut inputs: Vec<&Path> = files.iter().map(std::path::PathBuf::as_path).collect();
+        inputs.extend(urdf);
+        copre_tasks::check_output("--write-urdf", w, &inputs)?;
+    }
     let mut logs = Vec::new();
     let mut first: Option<Recording> = None;
     for f in files {

@@ -26,6 +26,28 @@ pub fn usage(e: impl Into<anyhow::Error>) -> anyhow::Error {
     anyhow::Error::new(UsageError(e.into()))
 }
 
+/// Refuses (a usage error, exit 2) to write `out`, given by `flag`, when it is one of the
+/// command's `inputs` or not a regular file ([`copre_robot::output::check_output_file`]).
+///
+/// # Errors
+/// The usage error naming the flag, the path and the input.
+pub fn check_output(
+    flag: &str,
+    out: &std::path::Path,
+    inputs: &[&std::path::Path],
+) -> anyhow::Result<()> {
+    copre_robot::output::check_output_file(out, inputs)
+        .map_err(|m| usage(anyhow::anyhow!("{flag} {}: {m}", out.display())))
+}
+
+/// A model folder's files, as inputs that no output may replace.
+pub fn model_files(dir: &std::path::Path) -> [std::path::PathBuf; 2] {
+    [
+        dir.join(copre_detector::artifact::CONFIG_FILE),
+        dir.join(copre_detector::artifact::WEIGHTS_FILE),
+    ]
+}
+
 /// The exit code after an interrupt (128 + SIGINT, as shells report it).
 pub const INTERRUPTED_EXIT_CODE: i32 = 130;
 

@@ -57,10 +57,17 @@ impl std::fmt::Debug for RecordingWriter {
 /// that was killed before it could finish or clean up, s.
 pub const STALE_PARTIAL_SECS: u64 = 60;
 
-/// Removes the temporary recordings in `dir` that no writer has touched for
-/// [`STALE_PARTIAL_SECS`] (left by a writer killed with SIGKILL, which cannot clean up). A
-/// writer that is alive writes its file continuously, so its own is never that old. Best
-/// effort: a file that cannot be inspected or removed is left alone.
+/// The writer's process id in a temporary recording's name (`.NAME.pPID.RANDOM.partial`).
+fn partial_pid(name: &str) -> Option<u32> {
+    let (rest, _random) = name.strip_suffix(".partial")?.rsplit_once('.')?;
+    rest.rsplit_once(".p")?.1.parse().ok()
+}
+
+/// Removes the temporary recordings in `dir` whose writer is gone (its process id, in the
+/// name, no longer runs) or that no writer has touched for [`STALE_PARTIAL_SECS`] (left by a
+/// writer killed with SIGKILL, which cannot clean up). A writer that is alive writes its file
+/// continuously, so its own is never that old. Best effort: a file that cannot be inspected
+/// or removed is left alone.
 fn remove_stale_partials(dir: &Path) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
@@ -72,12 +79,14 @@ fn remove_stale_partials(dir: &Path) {
         if !(name.starts_with('.') && name.ends_with(".partial")) {
             continue;
         }
-        let stale = entry
-            .metadata()
-            .and_then(|m| m.modified())
-            .ok()
-            .and_then(|t| now.duration_since(t).ok())
-            .is_some_and(|age| age.as_secs() >= STALE_PARTIAL_SECS);
+        let orphaned = partial_pid(&name).is_some_and(crate::staging::process_is_gone);
+        let stale = orphaned
+            || entry
+                .metadata()
+                .and_then(|m| m.modified())
+                .ok()
+                .and_then(|t| now.duration_since(t).ok())
+                .is_some_and(|age| age.as_secs() >= STALE_PARTIAL_SECS);
         if stale && entry.file_type().is_ok_and(|t| t.is_file()) {
             let _ = std::fs::remove_file(entry.path());
         }
@@ -228,6 +237,7 @@ impl RecordingWriter {
                 "is a folder; give a file name ending in .mcap",
             ));
         }
+        crate::output::check_output_file(path, &[]).map_err(|m| recording_error(path, m))?;
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
             _ => PathBuf::from("."),
@@ -237,7 +247,7 @@ impl RecordingWriter {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         remove_stale_partials(&dir);
-        let prefix = format!(".{name}.");
+        let prefix = format!(".{name}.p{}.", std::process::id());
         let mut builder = tempfile::Builder::new();
         builder.prefix(&prefix).suffix(".partial");
         #[cfg(unix)]
@@ -666,7 +676,18 @@ mod tests {
         let old = dir.path().join(".run.mcap.abc123.partial");
         let fresh = dir.path().join(".other.mcap.def456.partial");
         let mine = dir.path().join("notes.partial");
-        for p in [&old, &fresh, &mine] {
+        // A fresh one whose writer's process is gone (pid 2^31 − 2 does not run), and a fresh
+        // one of this live process.
+        let orphan = dir.path().join(".third.mcap.p2147483646.ghi789.partial");
+        let live = dir.path().join(format!(
+            ".fourth.mcap.p{}.jkl012.partial",
+            std::process::id()
+        ));
+        assert_eq!(
+            partial_pid(&orphan.file_name().unwrap().to_string_lossy()),
+            Some(2147483646)
+        );
+        for p in [&old, &fresh, &mine, &orphan, &live] {
             std::fs::write(p, b"half a recording").unwrap();
         }
         let long_ago =
@@ -682,6 +703,11 @@ mod tests {
         let w = RecordingWriter::create(&dir.path().join("run.mcap"), &meta(), None).unwrap();
         assert!(!old.exists(), "the stale partial is still there");
         assert!(fresh.exists(), "a fresh partial was removed");
+        assert!(
+            !orphan.exists() || !cfg!(target_os = "linux"),
+            "a dead writer's partial is still there"
+        );
+        assert!(live.exists(), "a live writer's partial was removed");
         assert!(
             mine.exists(),
             "a file that is not a hidden partial was removed"

@@ -117,6 +117,20 @@ impl TaskArgs {
                 "--can names a real arm's CAN interface; add --arm arx"
             )));
         }
+        // No output over a model's files or over the other output.
+        let model_files: Vec<PathBuf> = self
+            .model
+            .iter()
+            .map(|m| m.split_once('=').map_or(m.as_str(), |(_, d)| d))
+            .flat_map(|d| crate::model_files(std::path::Path::new(d)))
+            .collect();
+        let mut inputs: Vec<&std::path::Path> = model_files.iter().map(PathBuf::as_path).collect();
+        for (flag, out) in [("--rrd", &self.rrd), ("--mcap", &self.mcap)] {
+            if let Some(out) = out {
+                crate::check_output(flag, out, &inputs)?;
+                inputs.push(out);
+            }
+        }
         if self.arm == ArmChoice::Arx && self.trials.is_some() {
             return Err(usage(anyhow::anyhow!(
                 "--trials runs randomised simulated scenes; a real arm runs one episode"

@@ -29,6 +29,8 @@ pub fn write_atomically(path: &Path, text: &str) -> anyhow::Result<()> {
 /// I/O errors naming the file.
 pub fn write_bytes_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     use std::io::Write as _;
+    copre_robot::output::check_output_file(path, &[])
+        .map_err(|m| crate::usage(anyhow::anyhow!("{}: {m}", path.display())))?;
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),

@@ -566,3 +566,157 @@ fn ctrl_c_removes_the_recording_being_written() {
     assert!(stderr.contains("interrupted: removed"), "{stderr}");
     assert_eq!(partials(&out), Vec::<PathBuf>::new(), "{stderr}");
 }
+
+/// The second hostile run's findings on outputs (H01, H02, H03): `train --out` the data
+/// folder, or a folder of the user's, deleted everything in it; an output named like an input
+/// overwrote the input; an output over a symbolic link replaced the link. Each is refused with
+/// exit 2 before anything is written, and the inputs are intact.
+#[test]
+fn an_output_never_replaces_an_input_a_users_folder_or_a_link() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    std::fs::create_dir(&data).unwrap();
+    for name in ["a.mcap", "b.mcap"] {
+        write_arx(&data.join(name), 200, None, |_, _| {});
+    }
+    std::fs::write(data.join("notes.txt"), "mine").unwrap();
+    refused(
+        &[
+            "train",
+            "--data",
+            s(&data),
+            "--out",
+            s(&data),
+            "--epochs",
+            "1",
+        ],
+        &["--out", "holds the input"],
+    );
+    let user = dir.path().join("user");
+    std::fs::create_dir(&user).unwrap();
+    std::fs::write(user.join("notes.txt"), "mine").unwrap();
+    refused(
+        &[
+            "train",
+            "--data",
+            s(&data),
+            "--out",
+            s(&user),
+            "--epochs",
+            "1",
+        ],
+        &["notes.txt", "not a model's file"],
+    );
+    assert!(data.join("a.mcap").is_file() && data.join("notes.txt").is_file());
+    assert!(user.join("notes.txt").is_file());
+
+    let rec = data.join("a.mcap");
+    let before = std::fs::read(&rec).unwrap();
+    refused(
+        &["log", "export", s(&rec), "--out", s(&rec)],
+        &["--out", "same file as the input"],
+    );
+    let copy = dir.path().join("copy.mcap");
+    refused(
+        &[
+            "detect",
+            "--model",
+            s(&arx_model()),
+            s(&rec),
+            "--out",
+            s(&rec),
+        ],
+        &["same file as the input"],
+    );
+    #[cfg(unix)]
+    {
+        let target = dir.path().join("target.csv");
+        std::fs::write(&target, "x").unwrap();
+        let link = dir.path().join("link.csv");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        refused(
+            &["log", "export", s(&rec), "--out", s(&link)],
+            &["symbolic link"],
+        );
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+    }
+    assert_eq!(std::fs::read(&rec).unwrap(), before, "the input changed");
+    assert!(!copy.exists());
+}
+
+/// H31, H19: training data with a reading the arm cannot produce (a 1e20 N·m torque in one
+/// sample) broke the normaliser with exit 1 and a message about `normalizer.x_std`; it is
+/// refused naming the file, the sample and the joint. `fa-budget=1` read as 100 %.
+#[test]
+fn an_impossible_training_reading_and_a_budget_without_percent_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (bad, good) = (dir.path().join("bad.mcap"), dir.path().join("good.mcap"));
+    write_arx(&bad, 200, None, |i, st| {
+        if i == 50 {
+            st.tau_nm[2] = 1e20;
+        }
+    });
+    write_arx(&good, 200, None, |_, _| {});
+    let out = dir.path().join("m");
+    refused(
+        &[
+            "train",
+            "--data",
+            s(&bad),
+            s(&good),
+            "--out",
+            s(&out),
+            "--epochs",
+            "1",
+        ],
+        &[
+            "bad.mcap",
+            "sample 50",
+            "joint 3's torque",
+            "beyond the arm's bound",
+        ],
+    );
+    assert!(!out.exists());
+    refused(
+        &[
+            "calibrate",
+            "--model",
+            s(&out),
+            "--data",
+            s(&good),
+            "--rule",
+            "fa-budget=1",
+        ],
+        &["fa-budget=1%"],
+    );
+    refused(
+        &[
+            "calibrate",
+            "--model",
+            s(&out),
+            "--data",
+            s(&good),
+            "--rule",
+            "fa-budget=60%",
+        ],
+        &["up to (not including) 50 %"],
+    );
+    refused(
+        &[
+            "train",
+            "--data",
+            s(&good),
+            s(&good),
+            "--out",
+            s(&out),
+            "--epochs",
+            "0",
+        ],
+        &["--epochs 0"],
+    );
+}
