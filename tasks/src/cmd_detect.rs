@@ -175,6 +175,28 @@ fn refuse_contact_trials(files: &[(PathBuf, Option<String>)], use_: &str) -> any
 
 /// Refuses a recording too short for the model to confirm any contact: "0 contact events"
 /// for it would read as a clean run when nothing could have been detected.
+/// Refuses training runs that carry different URDFs: the model would take the first file's,
+/// and the result would depend on the order of the arguments.
+fn refuse_mixed_urdfs<'a>(mut runs: impl Iterator<Item = &'a RunData>) -> anyhow::Result<()> {
+    let Some(first) = runs.next() else {
+        return Ok(());
+    };
+    for run in runs {
+        if let (Some(a), Some(b)) = (&first.urdf_text, &run.urdf_text)
+            && a != b
+        {
+            return Err(usage(anyhow::anyhow!(
+                "{} and {} carry different URDFs (/robot_description): a model is trained for \
+                 one arm; train on recordings of one robot model (re-import them with the same \
+                 URDF)",
+                first.path.display(),
+                run.path.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Refuses training data with a reading the arm cannot produce (beyond its URDF's limits) or a
 /// non-finite one: a predictor trained on it learns the glitch, and its normalisation breaks.
 fn refuse_out_of_range<'a>(
@@ -382,6 +404,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
     let val_runs = read_runs(&va)?;
     let options = ChainOptions::default().with_allow_nonphysical(a.allow_nonphysical);
     let chain = chain_of(&train_runs[0], a.base.as_deref(), a.tip.as_deref(), options)?;
+    refuse_mixed_urdfs(train_runs.iter().chain(&val_runs))?;
     refuse_out_of_range(&chain, train_runs.iter().chain(&val_runs))?;
     model_check(&chain, &train_runs, a.ignore_model_check)?;
     let method: Method = a

@@ -48,20 +48,26 @@ fn out_of_range(e: &Error) -> Option<(&str, &str)> {
     }
 }
 
-/// Three shipped models were written before `weights_sha256` existed: they must keep loading
-/// (the field is optional on read); the NEXT model, rebuilt since, carries it and a load
-/// verifies it. A save writes the checksum that a load then verifies.
+/// Every shipped model carries `weights_sha256` (three were written before the field existed;
+/// the second hostile run found their weights could be swapped unnoticed, so the field was
+/// added to their configs) and a load verifies it. A folder written before the field existed
+/// still loads (the field is optional on read). A save writes the checksum that a load then
+/// verifies.
 #[test]
 fn shipped_models_load_with_or_without_a_checksum_and_save_one() {
     let tmp = tempfile::tempdir().unwrap();
-    for (name, has_checksum) in [
-        ("arx-copre", false),
-        ("arx-dynamics", false),
-        ("arx-next", true),
-        ("g1-copre", false),
-    ] {
+    for name in ["arx-copre", "arx-dynamics", "arx-next", "g1-copre"] {
         let text = std::fs::read_to_string(shipped(name).join(CONFIG_FILE)).unwrap();
-        assert_eq!(text.contains("weights_sha256"), has_checksum, "{name}");
+        assert!(text.contains("weights_sha256"), "{name}");
+        // Without the field (as written before it existed) the folder loads too.
+        let old = copy_of(name, &tmp.path().join("old"));
+        edit_config(&old, |j| {
+            j.as_object_mut().unwrap().remove("weights_sha256");
+        });
+        assert!(
+            ModelArtifact::load(&old).is_ok(),
+            "{name} without a checksum"
+        );
         let a = ModelArtifact::load(&shipped(name)).unwrap();
         let digest = a.config.weights_sha256.clone().unwrap();
         assert_eq!(digest.len(), 64, "{name}");
@@ -121,6 +127,11 @@ fn non_finite_or_huge_weights_are_refused_naming_the_tensor() {
     for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 1e30, -2e6] {
         let tmp = tempfile::tempdir().unwrap();
         let dir = copy_of("arx-copre", tmp.path());
+        // Without a checksum (a folder written before it existed), so that the value check is
+        // what refuses it.
+        edit_config(&dir, |j| {
+            j.as_object_mut().unwrap().remove("weights_sha256");
+        });
         set_last_weight(&dir, bad);
         let e = ModelArtifact::load(&dir).unwrap_err();
         match &e {
