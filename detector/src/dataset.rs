@@ -158,7 +158,7 @@ impl Manifest {
             message,
         };
         let dir = manifest.parent().unwrap_or(Path::new("."));
-        let mut seen: HashMap<PathBuf, (usize, Role)> = HashMap::new();
+        let mut seen: HashMap<String, (usize, Role)> = HashMap::new();
         for (i, f) in self.files.iter().enumerate() {
             let shown = f.path.display();
             let mut plain = PathBuf::new();
@@ -181,8 +181,22 @@ impl Manifest {
                     dir.display()
                 )));
             }
-            // The same file under another spelling (a link) counts as the same recording.
-            let key = std::fs::canonicalize(dir.join(&plain)).unwrap_or(plain);
+            // A link may not lead out of the folder either.
+            let resolved = std::fs::canonicalize(dir.join(&plain)).ok();
+            if let (Some(r), Ok(d)) = (&resolved, std::fs::canonicalize(dir))
+                && !r.starts_with(&d)
+            {
+                return Err(err(format!(
+                    "files[{i}] (`{shown}`) is a link to {}, outside the manifest's folder; \
+                     expected a recording inside {}",
+                    r.display(),
+                    dir.display()
+                )));
+            }
+            // The same file under another spelling (a symbolic or hard link) counts as the
+            // same recording.
+            let key = file_identity(&dir.join(&plain))
+                .unwrap_or_else(|| resolved.unwrap_or(plain).display().to_string());
             if let Some(&(j, role)) = seen.get(&key) {
                 let roles = if role == f.role {
                     format!("both as {}", role.name())
@@ -197,6 +211,21 @@ impl Manifest {
             seen.insert(key, (i, f.role));
         }
         Ok(())
+    }
+}
+
+/// A file's identity on its file system (device and inode on Unix: hard links share it).
+fn file_identity(path: &Path) -> Option<String> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt as _;
+        let m = std::fs::metadata(path).ok()?;
+        Some(format!("dev {} inode {}", m.dev(), m.ino()))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = path;
+        None
     }
 }
 
@@ -433,6 +462,27 @@ mod tests {
         .unwrap();
         let m = Manifest::read(&path).unwrap();
         assert_eq!(m.files[0].path, dir.path().join("sub/./a.mcap"));
+        // The second hostile run: a hard link of a training file as validation, and a symbolic
+        // link that leads out of the folder.
+        #[cfg(unix)]
+        {
+            std::fs::write(dir.path().join("t.mcap"), "x").unwrap();
+            std::fs::hard_link(dir.path().join("t.mcap"), dir.path().join("v.mcap")).unwrap();
+            std::fs::write(
+                &path,
+                r#"{"files":[{"path":"t.mcap","role":"train"},{"path":"v.mcap","role":"validation"}]}"#,
+            )
+            .unwrap();
+            let e = Manifest::read(&path).unwrap_err().to_string();
+            assert!(e.contains("names the recording files[0] names"), "{e}");
+            let outside = tempfile::tempdir().unwrap();
+            std::fs::write(outside.path().join("o.mcap"), "x").unwrap();
+            std::os::unix::fs::symlink(outside.path().join("o.mcap"), dir.path().join("in.mcap"))
+                .unwrap();
+            std::fs::write(&path, r#"{"files":[{"path":"in.mcap","role":"train"}]}"#).unwrap();
+            let e = Manifest::read(&path).unwrap_err().to_string();
+            assert!(e.contains("outside the manifest's folder"), "{e}");
+        }
     }
 
     #[test]

@@ -175,6 +175,47 @@ fn refuse_contact_trials(files: &[(PathBuf, Option<String>)], use_: &str) -> any
 
 /// Refuses a recording too short for the model to confirm any contact: "0 contact events"
 /// for it would read as a clean run when nothing could have been detected.
+/// How many times the training runs' residual σ a calibration run's residuals may spread on a
+/// joint before `calibrate` warns (a flipped sign or a wrong scale in the calibration logs
+/// raises γ several-fold without a word otherwise).
+const UNLIKE_TRAINING_RATIO: f64 = 5.0;
+
+/// Warns when a joint's bias-corrected residuals on the calibration runs spread far more than
+/// on the training runs (their robust σ, 1.4826 × the median absolute residual, against the
+/// model's σ): the runs are unlike what the model was trained on.
+fn warn_unlike_training(
+    artifact: &ModelArtifact,
+    chain: &Chain,
+    runs: &[RunData],
+) -> anyhow::Result<()> {
+    let sigma = &artifact.config.residual.sigma_nm;
+    let names = &artifact.config.joint_names;
+    for run in runs {
+        let residuals = copre_detector::stream::run_residuals(artifact, chain, &run.samples)?;
+        if residuals.is_empty() {
+            continue;
+        }
+        for (j, (s, name)) in sigma.iter().zip(names).enumerate() {
+            let mut abs: Vec<f64> = residuals.iter().map(|(_, r)| r[j].abs()).collect();
+            abs.sort_by(f64::total_cmp);
+            let spread = 1.4826 * abs[abs.len() / 2];
+            if spread > UNLIKE_TRAINING_RATIO * s {
+                eprintln!(
+                    "warning: {}: {name}'s residuals spread {:.1} × as widely as on the training \
+                     runs ({:.3} against {:.3} N·m): a flipped sign, a wrong scale or another \
+                     arm in the calibration logs raises γ; `copre log check` compares the \
+                     readings with the robot model",
+                    run.path.display(),
+                    spread / s,
+                    spread,
+                    s
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Refuses training runs that carry different URDFs: the model would take the first file's,
 /// and the result would depend on the order of the arguments.
 fn refuse_mixed_urdfs<'a>(mut runs: impl Iterator<Item = &'a RunData>) -> anyhow::Result<()> {
@@ -596,6 +637,7 @@ pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
             None => sets.push((name, vec![r])),
         }
     }
+    warn_unlike_training(&artifact, &chain, &runs)?;
     let record = artifact
         .calibrate(&chain, &sets, rule)
         .map_err(usage)?

@@ -130,6 +130,9 @@ pub struct LabelledRun {
     pub shorter_than_k: usize,
     /// Per sample: label-free and outside every event, blip and grace (FA_t's time).
     pub label_free: Vec<bool>,
+    /// The time after the label stream ends (two sample periods after its last label), s: not
+    /// monitored, since nothing says whether it was contact-free.
+    pub unlabelled_secs: f64,
 }
 
 /// Scores one log against its contact labels (an empty label list: the whole log is label-free).
@@ -156,7 +159,16 @@ pub fn evaluate_labelled(
         .iter()
         .filter(|e| e.end_secs - e.start_secs < k_secs)
         .count();
-    let monitored = |_: usize, i: usize| !label[i] && !near_event(series.t_secs[i]);
+    // Time after the label stream ends is unlabelled, not contact-free: it is not monitored.
+    let labelled_until = labels
+        .last()
+        .map(|(t, _)| t + 2.0 * median_interval_secs(&series.t_secs));
+    let labelled = |i: usize| labelled_until.is_none_or(|u| series.t_secs[i] <= u);
+    let unlabelled_secs = match (labelled_until, series.t_secs.last()) {
+        (Some(u), Some(&last)) if last > u => last - u,
+        _ => 0.0,
+    };
+    let monitored = |_: usize, i: usize| labelled(i) && !label[i] && !near_event(series.t_secs[i]);
     let fa_t = false_alarm_fraction_where(
         std::slice::from_ref(series),
         rule.gamma,
@@ -179,6 +191,7 @@ pub fn evaluate_labelled(
         blips: blips.len(),
         shorter_than_k,
         label_free,
+        unlabelled_secs,
     }
 }
 
@@ -269,6 +282,14 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         );
         blips += lab.blips;
         short += lab.shorter_than_k;
+        if lab.unlabelled_secs > 0.0 {
+            eprintln!(
+                "warning: {}: the contact labels end {:.1} s before the states; that time is \
+                 unlabelled, and neither FA_t nor recall counts it",
+                path.display(),
+                lab.unlabelled_secs
+            );
+        }
         let (events, found, fa, free) =
             (lab.events, lab.detected_at, lab.fa_t, lab.label_free_secs);
         let name = path.display().to_string();
@@ -311,15 +332,21 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     } else {
         0.0
     };
+    let recall_words = if outcomes.is_empty() {
+        "event recall n/a (no labelled contact events)".to_owned()
+    } else {
+        format!(
+            "event recall {:.1} % (95 % CI {:.1}–{:.1} %, {} events)",
+            recall.recall * 100.0,
+            recall.lo * 100.0,
+            recall.hi * 100.0,
+            outcomes.len()
+        )
+    };
     println!(
-        "method {}, threshold γ = {}, K = {k} samples: event recall {:.1} % (95 % CI \
-         {:.1}–{:.1} %, {} events)",
+        "method {}, threshold γ = {}, K = {k} samples: {recall_words}",
         artifact.config.method,
         crate::cmd_detect::with_unit(gamma, 6, crate::cmd_detect::artifact_score_unit(&artifact)),
-        recall.recall * 100.0,
-        recall.lo * 100.0,
-        recall.hi * 100.0,
-        outcomes.len()
     );
     match latency.median {
         Some(m) => println!(
@@ -389,6 +416,29 @@ mod tests {
             merge_secs: 0.1,
             min_event_secs,
         }
+    }
+
+    /// The second hostile run: a label stream that stopped at 1.58 s of a 7.3 s log counted
+    /// the rest, a real contact included, as label-free (31 % FA_t). Time after the last label
+    /// is unlabelled and not monitored.
+    #[test]
+    fn time_after_the_label_stream_ends_is_not_label_free() {
+        let (series, labels) = log();
+        let full = evaluate_labelled(&series, &labels, rule(0.05));
+        assert_eq!(full.unlabelled_secs, 0.0);
+        // The labels stop at 2 s, before the contact at [3, 4] s.
+        let early: Vec<(f64, bool)> = labels.iter().copied().filter(|(t, _)| *t <= 2.0).collect();
+        let cut = evaluate_labelled(&series, &early, rule(0.05));
+        assert!(
+            (cut.unlabelled_secs - (9.99 - 2.02)).abs() < 1e-6,
+            "{}",
+            cut.unlabelled_secs
+        );
+        assert_eq!(
+            cut.fa_t, 0.0,
+            "the unlabelled contact counted as a false alarm"
+        );
+        assert!(cut.label_free_secs < 2.0, "{}", cut.label_free_secs);
     }
 
     #[test]
