@@ -547,40 +547,34 @@ impl ModelArtifact {
             }
             series.push(set);
         }
+        let data_error = |message: String| Error::Data {
+            path: sets
+                .first()
+                .and_then(|(_, r)| r.first())
+                .map(|r| r.path.clone())
+                .unwrap_or_default(),
+            message,
+        };
         if !series
             .iter()
             .flatten()
             .any(|s| s.score.iter().any(Option::is_some))
         {
-            return Err(Error::Data {
-                path: sets
-                    .first()
-                    .and_then(|(_, r)| r.first())
-                    .map(|r| r.path.clone())
-                    .unwrap_or_default(),
-                message: format!(
-                    "no calibration run has L + H = {} consecutive samples without a fault (a \
-                     gap, a reading out of the arm's range, a stuck reading); `copre detect` on \
-                     a run lists its faults",
-                    self.config.window.span()
-                ),
-            });
+            return Err(data_error(format!(
+                "no calibration run has L + H = {} consecutive samples without a fault (a gap, \
+                 a reading out of the arm's range, a stuck reading); `copre detect` on a run \
+                 lists its faults",
+                self.config.window.span()
+            )));
         }
         let confirm = self.config.confirm;
         let gamma = calibrate_threshold(&series, rule, confirm);
         if !(gamma.is_finite() && gamma > f64::MIN_POSITIVE) {
-            return Err(Error::Data {
-                path: sets
-                    .first()
-                    .and_then(|(_, r)| r.first())
-                    .map(|r| r.path.clone())
-                    .unwrap_or_default(),
-                message: format!(
-                    "the calibration runs give a threshold of {gamma:e}: their scores are all \
-                     zero or not finite, so no threshold can be set on them (are the runs \
-                     recordings of this arm, with readings in its units?)"
-                ),
-            });
+            return Err(data_error(format!(
+                "the calibration runs give a threshold of {gamma:e}: their scores are all zero \
+                 or not finite, so no threshold can be set on them (are the runs recordings of \
+                 this arm, with readings in its units?)"
+            )));
         }
         let fa_t_per_set = sets
             .iter()
