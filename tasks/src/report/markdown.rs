@@ -66,14 +66,21 @@ fn levels(methods: &[MethodResult]) -> Vec<f64> {
     v
 }
 
-/// Appends the later-session table (nothing without a later session).
-fn later_table(s: &mut String, r: &Results) {
-    let rows: Vec<(&MethodResult, &crate::report::results::CalibrationResult)> = r
-        .methods
+/// Every (method, calibration) pair whose calibration `keep` accepts, in report order.
+fn calibration_rows(
+    r: &Results,
+    keep: impl Fn(&crate::report::results::CalibrationResult) -> bool,
+) -> Vec<(&MethodResult, &crate::report::results::CalibrationResult)> {
+    r.methods
         .iter()
         .flat_map(|m| m.calibrations.iter().map(move |c| (m, c)))
-        .filter(|(_, c)| c.ground_truth.later.is_some())
-        .collect();
+        .filter(|(_, c)| keep(c))
+        .collect()
+}
+
+/// Appends the later-session table (nothing without a later session).
+fn later_table(s: &mut String, r: &Results) {
+    let rows = calibration_rows(r, |c| c.ground_truth.later.is_some());
     let Some(first) = rows
         .first()
         .and_then(|(_, c)| c.ground_truth.later.as_ref())
@@ -125,12 +132,7 @@ fn later_table(s: &mut String, r: &Results) {
 
 /// Appends the link-contact table (nothing without link-contact trials).
 fn link_table(s: &mut String, r: &Results) {
-    let rows: Vec<(&MethodResult, &crate::report::results::CalibrationResult)> = r
-        .methods
-        .iter()
-        .flat_map(|m| m.calibrations.iter().map(move |c| (m, c)))
-        .filter(|(_, c)| c.ground_truth.link.is_some())
-        .collect();
+    let rows = calibration_rows(r, |c| c.ground_truth.link.is_some());
     let Some(first) = rows.first().and_then(|(_, c)| c.ground_truth.link.as_ref()) else {
         return;
     };
