@@ -141,6 +141,22 @@ fn build_fixture() -> Fixture {
     }
 }
 
+/// Calibrates `a` on the fixture's calibration run (zero alarms), saves it to a fresh folder
+/// and loads it back, asserting the config survives; the folder (kept alive) and the model.
+fn calibrated_round_trip(f: &Fixture, a: &mut ModelArtifact) -> (tempfile::TempDir, ModelArtifact) {
+    a.calibrate(
+        &f.chain,
+        &[("all".into(), vec![&f.calibration])],
+        CalibrationRule::ZeroAlarm,
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    a.save(dir.path()).unwrap();
+    let back = ModelArtifact::load(dir.path()).unwrap();
+    assert_eq!(back.config, a.config);
+    (dir, back)
+}
+
 #[test]
 fn the_pipeline_learns_round_trips_and_streams_like_the_batch() {
     let f = fixture();
@@ -354,16 +370,7 @@ fn a_temporal_filter_is_fitted_saved_and_streams_like_the_batch_across_faults() 
         assert!(scale > 0.0 && scale.is_finite(), "{scale}");
         // γ was in the instantaneous score's units: it is dropped.
         assert!(a.config.calibration.is_none());
-        a.calibrate(
-            &f.chain,
-            &[("all".into(), vec![&f.calibration])],
-            CalibrationRule::ZeroAlarm,
-        )
-        .unwrap();
-        let dir = tempfile::tempdir().unwrap();
-        a.save(dir.path()).unwrap();
-        let back = ModelArtifact::load(dir.path()).unwrap();
-        assert_eq!(back.config, a.config);
+        let (_dir, back) = calibrated_round_trip(f, &mut a);
         assert_eq!(back.config.temporal.unwrap().filter, filter);
 
         // The filter restarts at every fault; streaming and batch agree sample for sample.
@@ -416,16 +423,7 @@ fn the_joint_space_scores_are_fitted_saved_checked_and_see_a_torque_the_tool_for
             assert!(frac > 0.005 && frac < 0.03, "{frac}");
             assert!(out.iter().any(|o| o.force_world_n.is_some()));
         }
-        a.calibrate(
-            &f.chain,
-            &[("all".into(), vec![&f.calibration])],
-            CalibrationRule::ZeroAlarm,
-        )
-        .unwrap();
-        let dir = tempfile::tempdir().unwrap();
-        a.save(dir.path()).unwrap();
-        let back = ModelArtifact::load(dir.path()).unwrap();
-        assert_eq!(back.config, a.config);
+        let (dir, back) = calibrated_round_trip(f, &mut a);
 
         // A torque on the first joint alone, as a push on the first link gives.
         let mut pushed = synthetic_run(4, 300);
@@ -461,16 +459,7 @@ fn bias_tracking_follows_a_drift_carries_it_through_a_session_and_freezes_on_con
     assert!(a.config.calibration.is_none(), "γ is dropped");
     let tracking = a.config.bias_tracking.unwrap();
     assert!(tracking.freeze_score > 0.0 && tracking.freeze_score.is_finite());
-    a.calibrate(
-        &f.chain,
-        &[("all".into(), vec![&f.calibration])],
-        CalibrationRule::ZeroAlarm,
-    )
-    .unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    a.save(dir.path()).unwrap();
-    let back = ModelArtifact::load(dir.path()).unwrap();
-    assert_eq!(back.config, a.config);
+    let (dir, back) = calibrated_round_trip(f, &mut a);
 
     // Streaming equals the batch, across a fault and a gap.
     let mut samples = f.calibration.samples[..250].to_vec();
