@@ -744,19 +744,33 @@ impl ModelArtifact {
     /// [`Error::UnexpectedTensor`] for weights that do not fit the architecture.
     pub fn load(dir: &Path) -> Result<Self> {
         let cfg_path = dir.join(CONFIG_FILE);
-        let text = std::fs::read_to_string(&cfg_path).map_err(|e| {
+        let text = copre_robot::input::read_text(&cfg_path, "model config").map_err(|e| {
+            let why = match e {
+                copre_robot::Error::Io { source, .. } => source.to_string(),
+                other => return Error::Robot(other),
+            };
             artifact_error(
                 &cfg_path,
                 CONFIG_FILE,
-                format!("cannot read ({e}); is this a model folder written by `copre train`?"),
+                format!("cannot read ({why}); is this a model folder written by `copre train`?"),
             )
         })?;
         let mut config: ArtifactConfig = serde_json::from_str(&text)
             .map_err(|e| artifact_error(&cfg_path, CONFIG_FILE, format!("invalid: {e}")))?;
         check_config(&cfg_path, &config)?;
         let weights_file = dir.join(WEIGHTS_FILE);
-        let weights = std::fs::read(&weights_file).map_err(|e| {
-            artifact_error(&weights_file, WEIGHTS_FILE, format!("cannot read: {e}"))
+        let weights = copre_robot::input::read_bounded(
+            &weights_file,
+            copre_robot::input::MAX_RECORDING_BYTES,
+            "weights file",
+        )
+        .map_err(|e| match e {
+            copre_robot::Error::Io { source, .. } => artifact_error(
+                &weights_file,
+                WEIGHTS_FILE,
+                format!("cannot read: {source}"),
+            ),
+            other => Error::Robot(other),
         })?;
         let got = sha256_hex_bytes(&weights);
         match &config.weights_sha256 {

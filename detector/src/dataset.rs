@@ -116,10 +116,7 @@ impl Manifest {
     /// (absolute, or with `..`, or empty), or that names a recording an earlier entry names
     /// (a recording has one role).
     pub fn read(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = copre_robot::input::read_text(path, "data manifest")?;
         let bad = |e: serde_json::Error| Error::Data {
             path: path.to_path_buf(),
             message: format!("not a data manifest: {e}"),
@@ -375,7 +372,53 @@ pub fn resolve_inputs(inputs: &[PathBuf]) -> Result<Vec<ResolvedFile>> {
         }
         seen.insert(key, i);
     }
+    refuse_copies(&out)?;
     Ok(out)
+}
+
+/// Refuses two inputs with the same bytes under different names (a copy, not a link): it
+/// would be trained on twice, or trained and validated on. Only files of equal size are read
+/// and hashed; empty files are left to the recording reader.
+fn refuse_copies(files: &[ResolvedFile]) -> Result<()> {
+    use sha2::{Digest as _, Sha256};
+    let mut by_size: HashMap<u64, Vec<usize>> = HashMap::new();
+    for (i, (path, _, _)) in files.iter().enumerate() {
+        if let Ok(m) = std::fs::metadata(path)
+            && m.is_file()
+            && m.len() > 0
+        {
+            by_size.entry(m.len()).or_default().push(i);
+        }
+    }
+    let mut groups: Vec<Vec<usize>> = by_size.into_values().filter(|g| g.len() > 1).collect();
+    groups.sort();
+    for group in groups {
+        let mut seen: HashMap<Vec<u8>, usize> = HashMap::new();
+        for i in group {
+            let path = &files[i].0;
+            let bytes = copre_robot::input::read_bounded(
+                path,
+                copre_robot::input::MAX_RECORDING_BYTES,
+                "recording",
+            )?;
+            let digest = Sha256::digest(&bytes).to_vec();
+            if let Some(&j) = seen.get(&digest) {
+                let role = |k: usize| files[k].1.map_or("no role", Role::name);
+                return Err(Error::Data {
+                    path: path.clone(),
+                    message: format!(
+                        "has the same bytes as {} (a copy; as {} and as {}); expected each \
+                         recording once",
+                        files[j].0.display(),
+                        role(j),
+                        role(i)
+                    ),
+                });
+            }
+            seen.insert(digest, i);
+        }
+    }
+    Ok(())
 }
 
 fn push_manifest(path: &Path, out: &mut Vec<ResolvedFile>) -> Result<()> {
@@ -503,6 +546,37 @@ mod tests {
                 && e.contains("given twice by the inputs (as no role and as validation)"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_copy_under_another_name_is_refused_and_equal_sizes_alone_are_not() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("a.mcap"), b"one recording").unwrap();
+        std::fs::write(dir.path().join("b.mcap"), b"one recording").unwrap();
+        std::fs::write(dir.path().join("c.mcap"), b"two recording").unwrap();
+        let m = dir.path().join("m.json");
+        std::fs::write(
+            &m,
+            r#"{"files":[{"path":"a.mcap","role":"train"},{"path":"c.mcap","role":"train"},
+                {"path":"b.mcap","role":"validation"}]}"#,
+        )
+        .unwrap();
+        let e = resolve_inputs(std::slice::from_ref(&m))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("b.mcap")
+                && e.contains("a.mcap")
+                && e.contains("same bytes")
+                && e.contains("as train and as validation"),
+            "{e}"
+        );
+        std::fs::write(
+            &m,
+            r#"{"files":[{"path":"a.mcap","role":"train"},{"path":"c.mcap","role":"train"}]}"#,
+        )
+        .unwrap();
+        assert_eq!(resolve_inputs(&[m]).unwrap().len(), 2);
     }
 
     #[test]

@@ -189,10 +189,7 @@ impl Chain {
         tip: Option<&str>,
         options: ChainOptions,
     ) -> Result<Chain> {
-        let bytes = std::fs::read(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let bytes = crate::input::read_bounded(path, crate::input::MAX_TEXT_BYTES, "URDF")?;
         let origin = path.display().to_string();
         let text = String::from_utf8(bytes).map_err(|e| Error::Urdf {
             origin: origin.clone(),

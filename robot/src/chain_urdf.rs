@@ -299,14 +299,49 @@ impl<'a> Tree<'a> {
             joint_child.push(c);
             joint_parent.push(p);
         }
-        Ok(Self {
+        let tree = Self {
             robot,
             index,
             parent_joint,
             child_joints,
             joint_child,
             joint_parent,
-        })
+        };
+        tree.check_acyclic()?;
+        Ok(tree)
+    }
+
+    /// Every link must reach a root by its parents: one that does not sits on a cycle of joints
+    /// (or below one), a part of the model that no root can place.
+    fn check_acyclic(&self) -> Result<(), String> {
+        let n = self.robot.links.len();
+        let on_cycle: Vec<&str> = (0..n)
+            .filter(|&start| {
+                let mut cur = start;
+                for _ in 0..=n {
+                    match self.parent_joint[cur] {
+                        None => return false,
+                        Some(j) => cur = self.joint_parent[j],
+                    }
+                }
+                true
+            })
+            .map(|i| self.link_name(i))
+            .collect();
+        if on_cycle.is_empty() {
+            return Ok(());
+        }
+        let shown = on_cycle.len().min(8);
+        Err(format!(
+            "links {} (of {}) do not reach a root link: their joints form a cycle; \
+             a URDF is a tree, each link placed by one chain of joints from the root",
+            on_cycle[..shown]
+                .iter()
+                .map(|l| format!("`{l}`"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            on_cycle.len()
+        ))
     }
 
     fn link_name(&self, i: usize) -> &'a str {
@@ -559,6 +594,18 @@ mod tests {
         let e = Chain::from_urdf_str(&dup, "x.urdf", None, None).unwrap_err();
         assert!(
             e.to_string().contains("child of two joints") && e.to_string().contains("x.urdf"),
+            "{e}"
+        );
+
+        // base → a is a chain; side and b place each other, cut off from the root.
+        let cycle = urdf(&format!(
+            r#"<joint name="j1" type="revolute"><parent link="base"/><child link="a"/>{REV}</joint>
+               <joint name="c1" type="fixed"><parent link="side"/><child link="b"/></joint>
+               <joint name="c2" type="fixed"><parent link="b"/><child link="side"/></joint>"#
+        ));
+        let e = Chain::from_urdf_str(&cycle, "x.urdf", Some("base"), Some("a")).unwrap_err();
+        assert!(
+            e.to_string().contains("cycle") && e.to_string().contains("`side`, `b`"),
             "{e}"
         );
 

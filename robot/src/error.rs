@@ -14,6 +14,20 @@ pub enum Error {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// A file is larger than copre reads (files are read whole into memory).
+    #[error(
+        "{}: the {what} is larger than {limit} bytes, the most copre reads; is this the right \
+         file? (a recording can be split by time)",
+        path.display()
+    )]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// What the file is (`URDF`, `recording`, ...).
+        what: &'static str,
+        /// The largest size accepted, in bytes.
+        limit: u64,
+    },
     /// The URDF text could not be parsed or is inconsistent.
     #[error("URDF {origin}: {message}")]
     Urdf {

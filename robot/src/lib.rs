@@ -14,6 +14,7 @@ mod collision;
 mod dynamics;
 mod error;
 mod inertia;
+pub mod input;
 mod kinematics;
 pub mod math;
 pub mod models;

@@ -267,10 +267,7 @@ impl Manifest {
     /// format and version.
     pub fn read(dir: &Path) -> Result<Self> {
         let path = dir.join(MANIFEST_FILE);
-        let text = std::fs::read_to_string(&path).map_err(|source| Error::Io {
-            path: path.clone(),
-            source,
-        })?;
+        let text = copre_robot::input::read_text(&path, "protocol manifest")?;
         let m: Manifest = serde_json::from_str(&text).map_err(|e| Error::Protocol {
             path: path.clone(),
             message: format!("not a protocol manifest: {e}"),

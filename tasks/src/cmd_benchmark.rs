@@ -645,8 +645,7 @@ pub fn read_extra(dir: &Path) -> anyhow::Result<ExtraTrials> {
     if !path.is_file() {
         return Ok(ExtraTrials::default());
     }
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let text = copre_robot::input::read_text(&path, "extra trials").map_err(usage)?;
     serde_json::from_str(&text).map_err(|e| usage(anyhow::anyhow!("{}: {e}", path.display())))
 }
 

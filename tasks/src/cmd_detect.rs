@@ -165,7 +165,9 @@ fn refuse_contact_trials(files: &[(PathBuf, Option<String>)], use_: &str) -> any
         let gt = copre_robot::recording::read_ground_truth(path).map_err(usage)?;
         if let Some((t, _)) = gt.contact_label.iter().find(|(_, c)| *c) {
             return Err(usage(anyhow::anyhow!(
-                "{}: /ground_truth/contact_label marks contact from t = {t:.3} s; {use_} needs                  contact-free recordings (leave contact trials out, or give them the role                  `contact` in a manifest)",
+                "{}: /ground_truth/contact_label marks contact from t = {t:.3} s; {use_} needs \
+                 contact-free recordings (leave contact trials out, or give them the role \
+                 `contact` in a manifest)",
                 path.display()
             )));
         }
@@ -173,16 +175,14 @@ fn refuse_contact_trials(files: &[(PathBuf, Option<String>)], use_: &str) -> any
     Ok(())
 }
 
-/// Refuses a recording too short for the model to confirm any contact: "0 contact events"
-/// for it would read as a clean run when nothing could have been detected.
 /// How many times the training runs' residual σ a calibration run's residuals may spread on a
 /// joint before `calibrate` warns (a flipped sign or a wrong scale in the calibration logs
 /// raises γ several-fold without a word otherwise).
 const UNLIKE_TRAINING_RATIO: f64 = 5.0;
 
 /// Warns when a joint's bias-corrected residuals on the calibration runs spread far more than
-/// on the training runs (their robust σ, 1.4826 × the median absolute residual, against the
-/// model's σ): the runs are unlike what the model was trained on.
+/// on the training runs (see [`spread_ratios`]): the runs are unlike what the model was
+/// trained on.
 fn warn_unlike_training(
     artifact: &ModelArtifact,
     chain: &Chain,
@@ -192,28 +192,38 @@ fn warn_unlike_training(
     let names = &artifact.config.joint_names;
     for run in runs {
         let residuals = copre_detector::stream::run_residuals(artifact, chain, &run.samples)?;
-        if residuals.is_empty() {
-            continue;
-        }
-        for (j, (s, name)) in sigma.iter().zip(names).enumerate() {
-            let mut abs: Vec<f64> = residuals.iter().map(|(_, r)| r[j].abs()).collect();
-            abs.sort_by(f64::total_cmp);
-            let spread = 1.4826 * abs[abs.len() / 2];
-            if spread > UNLIKE_TRAINING_RATIO * s {
+        let ratios = spread_ratios(sigma, &residuals);
+        for ((ratio, s), name) in ratios.iter().zip(sigma).zip(names) {
+            if *ratio > UNLIKE_TRAINING_RATIO {
                 eprintln!(
-                    "warning: {}: {name}'s residuals spread {:.1} × as widely as on the training \
-                     runs ({:.3} against {:.3} N·m): a flipped sign, a wrong scale or another \
-                     arm in the calibration logs raises γ; `copre log check` compares the \
-                     readings with the robot model",
+                    "warning: {}: {name}'s residuals spread {ratio:.1} × as widely as on the \
+                     training runs ({:.3} against {s:.3} N·m): a flipped sign, a wrong scale or \
+                     another arm in the calibration logs raises γ; `copre log check` compares \
+                     the readings with the robot model",
                     run.path.display(),
-                    spread / s,
-                    spread,
-                    s
+                    ratio * s,
                 );
             }
         }
     }
     Ok(())
+}
+
+/// Each joint's robust spread of `residuals` (1.4826 × the median absolute residual, σ for
+/// Gaussian residuals) over the training runs' σ. Empty for no residuals.
+fn spread_ratios(sigma: &[f64], residuals: &[(usize, Vec<f64>)]) -> Vec<f64> {
+    if residuals.is_empty() {
+        return Vec::new();
+    }
+    sigma
+        .iter()
+        .enumerate()
+        .map(|(j, s)| {
+            let mut abs: Vec<f64> = residuals.iter().map(|(_, r)| r[j].abs()).collect();
+            abs.sort_by(f64::total_cmp);
+            1.4826 * abs[abs.len() / 2] / s
+        })
+        .collect()
 }
 
 /// Refuses training runs that carry different URDFs: the model would take the first file's,
@@ -271,6 +281,8 @@ fn refuse_out_of_range<'a>(
     Ok(())
 }
 
+/// Refuses a recording too short for the model to confirm any contact: "0 contact events"
+/// for it would read as a clean run when nothing could have been detected.
 pub(crate) fn check_long_enough(artifact: &ModelArtifact, run: &RunData) -> anyhow::Result<()> {
     let need = artifact.min_samples_to_confirm();
     let got = run.samples.len();
@@ -367,6 +379,16 @@ fn model_check(chain: &Chain, runs: &[RunData], ignore: bool) -> anyhow::Result<
                 names[j], a
             ),
             _ => {}
+        }
+    }
+    for (j, v) in check.velocity.iter().enumerate() {
+        if let Some(v) = v.filter(|v| !v.agrees()) {
+            eprintln!(
+                "warning: {}'s velocity reading in the training logs: {}; the model learns \
+                 from it as it is (check the map's q̇ sign and unit: `copre log check`)",
+                names[j],
+                v.verdict()
+            );
         }
     }
     if flipped.is_empty() {
@@ -972,6 +994,23 @@ mod tests {
         assert_eq!((e[1].start_secs, e[1].parts), (3.0, 1));
         // A gap of 0 keeps every stretch apart.
         assert_eq!(merge_events(&stretches, 0.0).len(), 3);
+    }
+
+    #[test]
+    fn the_spread_ratio_is_the_robust_sigma_over_the_training_sigma() {
+        // Joint 0 alternates ±0.2 N·m around 0 (robust σ 0.2 × 1.4826), joint 1 is quiet
+        // but for one outlier, which the median ignores.
+        let residuals: Vec<(usize, Vec<f64>)> = (0..101)
+            .map(|i| {
+                let a = if i % 2 == 0 { 0.2 } else { -0.2 };
+                (i, vec![a, if i == 50 { 100.0 } else { 0.01 }])
+            })
+            .collect();
+        let r = spread_ratios(&[0.05, 0.01], &residuals);
+        assert!((r[0] - 1.4826 * 0.2 / 0.05).abs() < 1e-9, "{r:?}");
+        assert!((r[1] - 1.4826).abs() < 1e-9, "{r:?}");
+        assert!(r[0] > UNLIKE_TRAINING_RATIO && r[1] < UNLIKE_TRAINING_RATIO);
+        assert!(spread_ratios(&[0.05], &[]).is_empty());
     }
 
     #[test]

@@ -438,9 +438,7 @@ pub fn import_csv(a: &CsvArgs) -> anyhow::Result<ExitCode> {
         ChainOptions::default().with_allow_nonphysical(a.allow_nonphysical),
     )
     .map_err(|e| usage(copre_tasks::cli::nonphysical_hint(e.into())))?;
-    let urdf_text = std::fs::read_to_string(&a.urdf)
-        .with_context(|| format!("reading {}", a.urdf.display()))
-        .map_err(usage)?;
+    let urdf_text = copre_robot::input::read_text(&a.urdf, "URDF").map_err(usage)?;
     map.check_joints(&a.map, chain.dof())?;
     let rows = read_inputs(&map, &a.inputs, chain.dof())?;
     if a.check {

@@ -134,8 +134,7 @@ fn check(
     };
     let (text, origin) = match urdf {
         Some(u) => (
-            std::fs::read_to_string(u)
-                .map_err(|e| crate::usage(anyhow::anyhow!("reading {}: {e}", u.display())))?,
+            copre_robot::input::read_text(u, "URDF").map_err(crate::usage)?,
             u.display().to_string(),
         ),
         None => (

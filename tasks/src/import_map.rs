@@ -18,7 +18,7 @@
 
 use std::path::Path;
 
-use anyhow::{Context as _, anyhow};
+use anyhow::anyhow;
 use serde::Deserialize;
 
 use crate::usage;
@@ -282,9 +282,7 @@ impl ImportMap {
     /// # Errors
     /// A usage error naming the file and the field.
     pub fn read(path: &Path) -> anyhow::Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading the map {}", path.display()))
-            .map_err(usage)?;
+        let text = copre_robot::input::read_text(path, "import map").map_err(usage)?;
         let m: MapFile = toml::from_str(&text)
             .map_err(|e| usage(anyhow!("{}: not a valid import map: {e}", path.display())))?;
         let csv = m.csv.unwrap_or(CsvSection {

@@ -16,6 +16,7 @@ mod logs_bench;
 mod model_check;
 mod model_fit;
 mod report;
+mod velocity_fit;
 
 use std::process::ExitCode;
 

@@ -22,6 +22,7 @@ use crate::model_fit::{
     prepare,
 };
 use crate::usage;
+use crate::velocity_fit::{VelocityFit, fit_velocities, with_position_rate};
 
 /// Radius of the sphere whose inertia a written load gets, m.
 const LOAD_SPHERE_RADIUS_M: f64 = 0.02;
@@ -54,6 +55,9 @@ pub struct Check {
     pub fits: Vec<Option<JointFit>>,
     /// The load at the tool, if asked for and identifiable.
     pub load: Option<Result<PayloadFit, String>>,
+    /// Per joint, the velocity reading against the position's rate (all samples, contact
+    /// included: it is kinematics).
+    pub velocity: Vec<Option<VelocityFit>>,
 }
 
 /// What the check concludes for one joint.
@@ -86,8 +90,10 @@ impl Check {
     ) -> anyhow::Result<Self> {
         let criteria = SlowStretch::default();
         let g = default_gravity();
-        let samples = prepare(chain, &g, states, contact, &criteria);
-        Self::from_samples(chain, samples, states.len(), criteria, load)
+        let velocity = fit_velocities([states], chain.dof());
+        let states = with_position_rate(states, &velocity);
+        let samples = prepare(chain, &g, &states, contact, &criteria);
+        Self::from_samples(chain, samples, states.len(), criteria, load, velocity)
     }
 
     /// As [`Check::run`], over several logs (each prepared on its own: no stretch crosses two).
@@ -101,13 +107,15 @@ impl Check {
     ) -> anyhow::Result<Self> {
         let criteria = SlowStretch::default();
         let g = default_gravity();
+        let velocity = fit_velocities(logs.iter().map(|(s, _)| s.as_slice()), chain.dof());
         let mut samples = Vec::new();
         let mut total = 0;
         for (states, contact) in logs {
             total += states.len();
-            samples.extend(prepare(chain, &g, states, contact, &criteria));
+            let states = with_position_rate(states, &velocity);
+            samples.extend(prepare(chain, &g, &states, contact, &criteria));
         }
-        Self::from_samples(chain, samples, total, criteria, load)
+        Self::from_samples(chain, samples, total, criteria, load, velocity)
     }
 
     fn from_samples(
@@ -116,12 +124,26 @@ impl Check {
         total_samples: usize,
         criteria: SlowStretch,
         load: bool,
+        velocity: Vec<Option<VelocityFit>>,
     ) -> anyhow::Result<Self> {
         if samples.len() < MIN_SLOW_SAMPLES {
+            // The velocity readings that Δq/Δt stood in for, said for the user's map.
+            let names = chain.joint_names();
+            let hint: String = velocity
+                .iter()
+                .zip(&names)
+                .filter_map(|(v, name)| v.filter(|v| !v.agrees()).map(|v| (v, name)))
+                .map(|(v, name)| format!("; {name}'s velocity: {}", v.verdict()))
+                .collect();
+            let hint = if hint.is_empty() {
+                String::new()
+            } else {
+                format!("{hint} (Δq/Δt stood in for it)")
+            };
             return Err(usage(anyhow!(
                 "{} of {total_samples} samples are slow and contact-free (|q̇| ≤ {} rad/s, |q̈| ≤ \
                  {} rad/s², {} s from a labelled contact); the check needs at least \
-                 {MIN_SLOW_SAMPLES}",
+                 {MIN_SLOW_SAMPLES}{hint}",
                 samples.len(),
                 criteria.max_speed_rad_s,
                 criteria.max_accel_rad_s2,
@@ -143,6 +165,7 @@ impl Check {
             criteria,
             fits,
             load,
+            velocity,
         })
     }
 
@@ -173,15 +196,51 @@ impl Check {
             .collect()
     }
 
-    /// Whether any joint's fit contradicts the map (a flipped sign, or a gain off by more
-    /// than `tol`).
+    /// Whether any joint's fit contradicts the map (a flipped sign, or a torque gain off by
+    /// more than `tol`, or a velocity reading that is not the position's rate).
     pub fn contradicts(&self, tol: f64) -> bool {
         self.verdicts(tol).iter().any(|v| {
             matches!(
                 v,
                 Verdict::Flipped | Verdict::Scale(_) | Verdict::FrictionFlipped
             )
-        })
+        }) || self.velocity_contradicts()
+    }
+
+    /// Whether any joint's velocity reading is not its position's rate (see
+    /// [`VelocityFit::agrees`]).
+    pub fn velocity_contradicts(&self) -> bool {
+        self.velocity.iter().flatten().any(|v| !v.agrees())
+    }
+
+    /// The velocity readings' fits as a table.
+    fn write_velocity(&self, s: &mut String, names: &[String]) {
+        let _ = writeln!(
+            s,
+            "
+velocity reading against the position's rate, per joint (q̇ = a·Δq/Δt on the \
+             samples where |Δq/Δt| ≥ {} rad/s; where it disagrees, the torque fits above used \
+             Δq/Δt instead):\n",
+            crate::model_fit::SLIDING_SPEED_RAD_S
+        );
+        let w = names.iter().map(String::len).max().unwrap_or(5).max(5);
+        for (j, v) in self.velocity.iter().enumerate() {
+            let name = names.get(j).map_or("?", String::as_str);
+            let _ = match v {
+                Some(v) => writeln!(
+                    s,
+                    "  {name:<w$} {:>6} a {:>8.4}  {}",
+                    v.samples,
+                    v.gain,
+                    v.verdict()
+                ),
+                None => writeln!(
+                    s,
+                    "  {name:<w$} not fitted: fewer than {} samples in which it moves",
+                    crate::velocity_fit::MIN_MOVING_SAMPLES
+                ),
+            };
+        }
     }
 
     /// The report: the criteria, then a table of the per-joint fits and verdicts, and the load.
@@ -265,6 +324,7 @@ impl Check {
              model's gravity torque varies (N·m; below {MIN_GRAVITY_STD_NM} it cannot tell the \
              gain); left out: RMS of the inertial and Coriolis torque the fit neglects (N·m)"
         );
+        self.write_velocity(&mut s, names);
         if let Some(load) = &self.load {
             let _ = writeln!(s, "\nunmodelled load at the tool (tip frame):");
             match load {
@@ -314,9 +374,18 @@ impl Check {
             "\nmap lines for {} (the torque corrected by the fit):\n",
             map_path.display()
         );
-        if map.has_joint_lists() {
+        if map.has_joint_lists() || self.velocity_contradicts() {
             for sig in [Signal::Q, Signal::Qd] {
-                let t = map.transform(sig, n);
+                let mut t = map.transform(sig, n);
+                if sig == Signal::Qd {
+                    for (j, v) in self.velocity.iter().enumerate() {
+                        if let Some(v) = v.filter(|v| !v.agrees() && v.gain.abs() > 1e-6) {
+                            t.sign[j] *= v.gain.signum();
+                            t.scale[j] /= v.gain.abs();
+                            t.offset[j] /= v.gain;
+                        }
+                    }
+                }
                 let _ = writeln!(
                     s,
                     "[signals.{}]\nsign = [{}]\nscale = [{}]",

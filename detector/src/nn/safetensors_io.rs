@@ -66,10 +66,11 @@ pub fn save_safetensors(store: &ParamStore, path: &Path) -> Result<()> {
 
 /// Replaces the values of every tensor of `store` by those in `path`.
 pub fn load_safetensors_into(store: &mut ParamStore, path: &Path) -> Result<()> {
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
-        path: path.to_owned(),
-        source,
-    })?;
+    let bytes = copre_robot::input::read_bounded(
+        path,
+        copre_robot::input::MAX_RECORDING_BYTES,
+        "weights file",
+    )?;
     load_safetensors_bytes_into(store, &bytes, path)
 }
 

@@ -97,10 +97,7 @@ pub(crate) fn recording_error(path: &Path, message: impl Into<String>) -> Error 
 /// [`Error::Io`] if the file cannot be read, [`Error::Recording`] if it is not a complete,
 /// intact MCAP file.
 pub(crate) fn scan(path: &Path, keep: impl Fn(&ChannelInfo) -> bool) -> Result<Scan> {
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let bytes = crate::input::read_bounded(path, crate::input::MAX_RECORDING_BYTES, "recording")?;
     scan_bytes(&bytes, keep).map_err(|m| recording_error(path, m))
 }
 

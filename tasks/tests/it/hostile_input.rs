@@ -48,11 +48,22 @@ fn write_arx(
     contact_from: Option<f64>,
     edit: impl Fn(usize, &mut JointState),
 ) {
+    write_arx_at(path, 0.02, n, contact_from, edit);
+}
+
+/// [`write_arx`] with a sample period of `period` s.
+fn write_arx_at(
+    path: &Path,
+    period: f64,
+    n: usize,
+    contact_from: Option<f64>,
+    edit: impl Fn(usize, &mut JointState),
+) {
     let chain = models::arx_l5().unwrap();
     let meta = RecordingMeta {
         robot: "arx_l5".into(),
         joint_names: chain.joint_names(),
-        sample_period_secs: 0.02,
+        sample_period_secs: period,
         producer: "hostile_input test".into(),
         extra: BTreeMap::new(),
     };
@@ -64,7 +75,7 @@ fn write_arx(
     )
     .unwrap();
     for i in 0..n {
-        let t = i as f64 * 0.02;
+        let t = i as f64 * period;
         let mut state = JointState {
             t_secs: t,
             q_rad: vec![0.0; 6],
@@ -576,8 +587,9 @@ fn an_output_never_replaces_an_input_a_users_folder_or_a_link() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     std::fs::create_dir(&data).unwrap();
-    for name in ["a.mcap", "b.mcap"] {
-        write_arx(&data.join(name), 200, None, |_, _| {});
+    // Two recordings, not copies (a copy is refused as one recording given twice).
+    for (name, n) in [("a.mcap", 200), ("b.mcap", 201)] {
+        write_arx(&data.join(name), n, None, |_, _| {});
     }
     std::fs::write(data.join("notes.txt"), "mine").unwrap();
     refused(
@@ -718,5 +730,50 @@ fn an_impossible_training_reading_and_a_budget_without_percent_are_refused() {
             "0",
         ],
         &["--epochs 0"],
+    );
+}
+
+/// H20: calibration logs unlike the training runs (here one joint's torque swinging ±3 N·m
+/// about its reading, as a wrong scale or another arm's logs do) raised γ without a word; the
+/// calibration goes on (the logs may be right) but warns, naming the file and the joint.
+#[test]
+fn calibration_runs_unlike_the_training_runs_are_warned_of() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("model");
+    std::fs::create_dir(&model).unwrap();
+    for f in ["config.json", "weights.safetensors"] {
+        std::fs::copy(arx_model().join(f), model.join(f)).unwrap();
+    }
+    let calm = dir.path().join("calm.mcap");
+    let swinging = dir.path().join("swinging.mcap");
+    // Holding still, each joint reads the torque that holds the arm against gravity.
+    let chain = models::arx_l5().unwrap();
+    let hold = chain.gravity_torques(&[0.0; 6], &copre_robot::math::default_gravity());
+    // At the shipped model's rate.
+    let period = 0.032;
+    write_arx_at(&calm, period, 600, None, |_, st| {
+        st.tau_nm = hold.iter().copied().collect();
+    });
+    write_arx_at(&swinging, period, 600, None, |i, st| {
+        st.tau_nm = hold.iter().copied().collect();
+        st.tau_nm[1] += if i % 2 == 0 { 3.0 } else { -3.0 };
+    });
+    let calibrate = |data: &Path| {
+        let out = copre(&["calibrate", "--model", s(&model), "--data", s(data)]);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        text(&out.stderr)
+    };
+    let name = &chain.joint_names()[1];
+    let warned = calibrate(&swinging);
+    assert!(
+        warned.contains("warning: ")
+            && warned.contains("swinging.mcap")
+            && warned.contains(&format!("{name}'s residuals spread")),
+        "{warned}"
+    );
+    let quiet = calibrate(&calm);
+    assert!(
+        !quiet.contains(&format!("{name}'s residuals spread")),
+        "{quiet}"
     );
 }

@@ -614,8 +614,9 @@ pub(crate) fn printed_list(out: &str, key: &str) -> Vec<f64> {
 
 /// The goal of issue 16: a simulated log exported to CSV, then joint 2's torque column negated
 /// and joint 3's read 10 % high (as a driver with another sign convention and a wrong current
-/// constant would log it). `--check` on the exported map flags both, and the `[signals.tau]`
-/// lines it prints, added to the map, make the check pass. On the clean export the fitted gains
+/// constant would log it), and joint 5's velocity negated (issue 15, H09). `--check` on the
+/// exported map flags all three, and the `[signals.*]` lines it prints, added to the map, make
+/// the check pass. A velocity logged in deg/s is found too, and the torques are still checked. On the clean export the fitted gains
 /// match the simulated readout's hidden per-joint gains.
 #[test]
 fn check_finds_a_flipped_torque_sign_and_a_scale_error() {
@@ -654,24 +655,47 @@ fn check_finds_a_flipped_torque_sign_and_a_scale_error() {
         .to_vec();
     println!("hidden readout gains: {hidden:?}");
 
-    // Corrupt the torque columns: tau2 negated, tau3 × 1.1.
+    // Corrupt the torque columns: tau2 negated, tau3 × 1.1; and dq5 negated.
     let text_in = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text_in.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-    let (c2, c3) = (col("tau2"), col("tau3"));
+    let (c2, c3, v4, v5) = (col("tau2"), col("tau3"), col("dq4"), col("dq5"));
     let mut out = header.join(",") + "\n";
+    let mut degrees = out.clone();
     for l in lines {
         let mut cells: Vec<String> = l.split(',').map(str::to_string).collect();
         let v2: f64 = cells[c2].parse().unwrap();
         let v3: f64 = cells[c3].parse().unwrap();
         cells[c2] = format!("{}", -v2);
         cells[c3] = format!("{}", v3 * 1.1);
+        let w5: f64 = cells[v5].parse().unwrap();
+        cells[v5] = format!("{}", -w5);
         out += &cells.join(",");
         out.push('\n');
+        let mut cells: Vec<String> = l.split(',').map(str::to_string).collect();
+        let w4: f64 = cells[v4].parse().unwrap();
+        cells[v4] = format!("{}", w4.to_degrees());
+        degrees += &cells.join(",");
+        degrees.push('\n');
     }
     let bad = dir.path().join("bad.csv");
     std::fs::write(&bad, out).unwrap();
+    let in_degrees = dir.path().join("degrees.csv");
+    std::fs::write(&in_degrees, degrees).unwrap();
+    let o = check(&map, &in_degrees);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    let deg_row = t
+        .lines()
+        .find(|l| l.trim_start().starts_with("joint4") && l.contains("position's rate"))
+        .unwrap_or_else(|| panic!("{t}"));
+    assert!(deg_row.contains("looks like deg/s"), "{t}");
+    // Δq/Δt stood in for the velocity: the torques (which are right) still agree.
+    assert!(
+        !t.contains("FLIPPED") && t.contains("agrees with the model"),
+        "{t}"
+    );
     let o = check(&map, &bad);
     let t = text(&o);
     println!("{t}");
@@ -684,6 +708,16 @@ fn check_finds_a_flipped_torque_sign_and_a_scale_error() {
     };
     assert!(row("joint2").contains("SIGN FLIPPED"), "{t}");
     assert!(row("joint3").contains("SCALE"), "{t}");
+    let velocity_row = |name: &str| {
+        t.lines()
+            .find(|l| l.trim_start().starts_with(name) && l.contains("position's rate"))
+            .unwrap_or_else(|| panic!("no velocity row for {name} in {t}"))
+            .to_owned()
+    };
+    assert!(velocity_row("joint5").contains("SIGN FLIPPED"), "{t}");
+    for j in ["joint1", "joint2", "joint3", "joint4", "joint6"] {
+        assert!(velocity_row(j).contains("agrees"), "{t}");
+    }
     let sign = printed_list(&t, "sign");
     let scale = printed_list(&t, "scale");
     assert_eq!(sign, vec![1.0, -1.0, 1.0, 1.0, 1.0, 1.0], "{t}");
@@ -710,7 +744,7 @@ fn check_finds_a_flipped_torque_sign_and_a_scale_error() {
     }
 
     // The printed lines, added to the map, make the check pass.
-    let lines = &t[t.rfind("[signals.tau]").unwrap()..];
+    let lines = &t[t.rfind("[signals.q]\n").unwrap()..];
     let fixed = dir.path().join("fixed.toml");
     std::fs::write(
         &fixed,
