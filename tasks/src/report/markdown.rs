@@ -149,7 +149,9 @@ fn link_table(s: &mut String, r: &Results) {
          stacks' masses and sliding resistances; t_ref is the first plant step at which the \
          link's shape reaches the box's initial volume, and the window is the protocol's. The \
          link that pressed hardest, with its trials: {}. Thresholds as calibrated above (the \
-         same γ as every other table).\n",
+         same γ as every other table). \"Link named\": of the detections, how many name the \
+         link that pressed hardest as the likely link at the confirmation (the link `copre \
+         detect` names: the residual fitted by one force on each link through its Jacobian).\n",
         links.join(", ")
     );
     let levels: Vec<f64> = first.rates.iter().map(|x| x.level).collect();
@@ -157,8 +159,8 @@ fn link_table(s: &mut String, r: &Results) {
     let rule: String = levels.iter().map(|_| "---:|").collect();
     let _ = writeln!(
         s,
-        "| method | calibration | recall (%) | 95 % CI (%) |{head} latency (ms) |\n\
-         |---|---|---:|---:|{rule}---:|"
+        "| method | calibration | recall (%) | 95 % CI (%) |{head} latency (ms) | link named |\n\
+         |---|---|---:|---:|{rule}---:|---:|"
     );
     for (m, c) in rows {
         let Some(l) = &c.ground_truth.link else {
@@ -173,9 +175,15 @@ fn link_table(s: &mut String, r: &Results) {
                     .map_or(" – |".to_owned(), |x| format!(" {} |", pct1(x.rate)))
             })
             .collect();
+        let (right, named) = l.isolated();
+        let isolated = if named == 0 {
+            "–".to_owned()
+        } else {
+            format!("{right} of {named}")
+        };
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {}–{} |{rates} {} |",
+            "| {} | {} | {} | {}–{} |{rates} {} | {isolated} |",
             m.label,
             c.name,
             pct1(l.recall.recall),

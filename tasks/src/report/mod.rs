@@ -324,6 +324,18 @@ pub(crate) mod tests {
                 rates: c.rates.clone(),
                 latency_ms: Summary::of(&[60.0, 80.0]),
                 links: vec![("right_elbow_link".to_owned(), 4)],
+                isolation: vec![
+                    (
+                        "right_elbow_link".to_owned(),
+                        "right_elbow_link".to_owned(),
+                        3,
+                    ),
+                    (
+                        "right_elbow_link".to_owned(),
+                        "right_wrist_roll_link".to_owned(),
+                        1,
+                    ),
+                ],
             });
         }
         m.link_operating = Some(OperatingSummary {
@@ -338,7 +350,9 @@ pub(crate) mod tests {
         let section = &md[at..];
         assert!(section.contains("right_elbow_link (4)"), "{section}");
         assert!(section.contains("| 1.5 N | 2.5 N |"), "{section}");
-        assert!(section.contains("| CoPRE | task | 75.0 | 50.0–100.0 | 50.0 | 100.0 | 70.0 |"));
+        assert!(
+            section.contains("| CoPRE | task | 75.0 | 50.0–100.0 | 50.0 | 100.0 | 70.0 | 3 of 4 |")
+        );
         assert!(section.contains("| CoPRE | combined | 75.0 |"));
         // The method without link trials has no row; the swept table has CoPRE's.
         assert!(!section[..section.find("## Thresholds").unwrap()].contains("| NEXT |"));

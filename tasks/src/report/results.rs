@@ -232,6 +232,22 @@ pub struct LinkResult {
     pub latency_ms: Summary,
     /// The links that pressed hardest, with their trial counts.
     pub links: Vec<(String, usize)>,
+    /// Of the detections, (the link that pressed hardest, the likely link `copre detect` would
+    /// name at the detection, how many), in first-seen order; empty in reports written before.
+    #[serde(default)]
+    pub isolation: Vec<(String, String, usize)>,
+}
+
+impl LinkResult {
+    /// Detections whose likely link is the link that pressed hardest, and detections with a
+    /// likely link.
+    pub fn isolated(&self) -> (usize, usize) {
+        self.isolation
+            .iter()
+            .fold((0, 0), |(right, all), (truth, named, n)| {
+                (right + if truth == named { *n } else { 0 }, all + n)
+            })
+    }
 }
 
 /// Detection with a payload in the gripper that no model was trained or calibrated with.

@@ -14,8 +14,8 @@ use copre_detector::operating::{
 };
 use copre_detector::score::Aggregation;
 use copre_detector::{DetectorOutput, ModelArtifact, evaluate_run, evaluate_session};
-use copre_robot::Sample;
 use copre_robot::recording::GroundTruth;
+use copre_robot::{Chain, Sample};
 
 use crate::report::results::{GammaRecord, TrialTrace};
 
@@ -30,6 +30,9 @@ pub struct ScoredRun {
     pub series: ScoreSeries,
     /// f̂ (base frame), N.
     pub force: Vec<Option<[f64; 3]>>,
+    /// The likely link of the residual at each scored sample (time, link name): the
+    /// link-contact trials' only, empty for the other runs.
+    pub links: Vec<(f64, String)>,
 }
 
 /// Scores every evaluation run with `artifact` under `aggregation`.
@@ -50,6 +53,7 @@ pub fn score_all(
             score: outs.iter().map(|o| o.score).collect(),
         },
         force: outs.iter().map(|o| o.force_world_n).collect(),
+        links: Vec::new(),
     };
     let mut out = BTreeMap::new();
     for (file, run) in &ds.eval {
@@ -58,7 +62,12 @@ pub fn score_all(
         }
         let outs =
             evaluate_run(&a, &ds.chain, &run.samples).with_context(|| format!("scoring {file}"))?;
-        out.insert(file.clone(), scored(outs));
+        let mut s = scored(outs);
+        if ds.link.iter().any(|(_, t)| t.file == *file) {
+            s.links = likely_links(&a, &ds.chain, &run.samples)
+                .with_context(|| format!("isolating {file}"))?;
+        }
+        out.insert(file.clone(), s);
     }
     // The later session's runs one after another, as a detector that kept running would see
     // them (a tracked bias carries over; otherwise the same as one run at a time).
@@ -74,6 +83,30 @@ pub fn score_all(
         out.insert(file.clone(), scored(o));
     }
     Ok(out)
+}
+
+/// The likely link ([`copre_detector::isolate::likely_link`]) of the model's bias-corrected
+/// residual at every sample it predicts, with the sample's time.
+fn likely_links(
+    artifact: &ModelArtifact,
+    chain: &Chain,
+    samples: &[Sample],
+) -> anyhow::Result<Vec<(f64, String)>> {
+    let residuals = copre_detector::stream::run_residuals(artifact, chain, samples)?;
+    let stats = &artifact.config.residual;
+    Ok(residuals
+        .into_iter()
+        .filter_map(|(i, r)| {
+            let fit = copre_detector::isolate::likely_link(
+                chain,
+                &samples[i].state.q_rad,
+                &r,
+                &stats.sigma_nm,
+                artifact.config.damping,
+            )?;
+            Some((samples[i].state.t_secs, fit.link))
+        })
+        .collect())
 }
 
 /// The set a contact trial belongs to.
@@ -106,6 +139,8 @@ pub struct Evaluation {
     pub angle_deg: Option<f64>,
     /// Normalised score on the plot grid (plot-speed trials of the protocol only).
     pub trace: Option<Vec<f64>>,
+    /// The likely link at the detection (link-contact trials only).
+    pub named_link: Option<String>,
 }
 
 /// Everything one seed of one variant gives.
@@ -519,5 +554,9 @@ fn evaluate_trial(
         true_force_n,
         angle_deg: angle,
         trace: plot.then(|| trace(&s.series, gamma, t.t_ref_secs, grid)),
+        named_link: at.and_then(|ta| {
+            let i = s.links.partition_point(|(t, _)| *t < ta);
+            s.links.get(i).map(|(_, l)| l.clone())
+        }),
     }
 }

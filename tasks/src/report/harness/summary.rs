@@ -314,10 +314,24 @@ fn link_result(ds: &Dataset, evals: &[&Evaluation]) -> Option<LinkResult> {
             None => links.push((name.clone(), 1)),
         }
     }
+    let mut isolation: Vec<(String, String, usize)> = Vec::new();
+    for e in &link {
+        let truth = ds.link.iter().find(|(_, t)| t.file == e.outcome.trial);
+        if let (Some((truth, _)), Some(named)) = (truth, &e.named_link) {
+            match isolation
+                .iter_mut()
+                .find(|(t, n, _)| t == truth && n == named)
+            {
+                Some((_, _, c)) => *c += 1,
+                None => isolation.push((truth.clone(), named.clone(), 1)),
+            }
+        }
+    }
     Some(LinkResult {
         recall: recall_with_ci(&outcomes, BOOTSTRAP_RESAMPLES, 0.95, BOOTSTRAP_SEED),
         rates: detection_rates(&outcomes),
         latency_ms: Summary::of(&latency),
         links,
+        isolation,
     })
 }
