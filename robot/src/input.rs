@@ -1,6 +1,6 @@
 //! Reading a user's file whole, with a bound on its size. Every file copre reads is read into
-//! memory; a bound turns a file of absurd size (or a FIFO that never ends) into an error that
-//! names the file and the limit, instead of an allocation failure.
+//! memory; a bound turns a file of absurd size (or a pipe or device that never ends) into an
+//! error that names the file and the limit, instead of an allocation failure.
 
 use std::io::Read as _;
 use std::path::Path;
