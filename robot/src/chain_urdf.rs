@@ -332,15 +332,24 @@ impl<'a> Tree<'a> {
             return Ok(());
         }
         let shown = on_cycle.len().min(8);
+        let names = on_cycle[..shown]
+            .iter()
+            .map(|l| format!("`{l}`"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let more = if on_cycle.len() > shown {
+            format!(" and {} more", on_cycle.len() - shown)
+        } else {
+            String::new()
+        };
+        let (links, reach) = if on_cycle.len() == 1 {
+            ("link", "does")
+        } else {
+            ("links", "do")
+        };
         Err(format!(
-            "links {} (of {}) do not reach a root link: their joints form a cycle; \
-             a URDF is a tree, each link placed by one chain of joints from the root",
-            on_cycle[..shown]
-                .iter()
-                .map(|l| format!("`{l}`"))
-                .collect::<Vec<_>>()
-                .join(", "),
-            on_cycle.len()
+            "{links} {names}{more} {reach} not reach a root link: the joints form a cycle; a \
+             URDF is a tree, each link placed by one chain of joints from the root"
         ))
     }
 
