@@ -403,15 +403,18 @@ fn refuse_copies(files: &[ResolvedFile]) -> Result<()> {
             )?;
             let digest = Sha256::digest(&bytes).to_vec();
             if let Some(&j) = seen.get(&digest) {
-                let role = |k: usize| files[k].1.map_or("no role", Role::name);
+                let roles = match (files[j].1, files[i].1) {
+                    (None, None) => String::new(),
+                    (a, b) => {
+                        let role = |r: Option<Role>| r.map_or("no role", Role::name);
+                        format!("; as {} and as {}", role(a), role(b))
+                    }
+                };
                 return Err(Error::Data {
                     path: path.clone(),
                     message: format!(
-                        "has the same bytes as {} (a copy; as {} and as {}); expected each \
-                         recording once",
+                        "has the same bytes as {} (a copy{roles}); expected each recording once",
                         files[j].0.display(),
-                        role(j),
-                        role(i)
                     ),
                 });
             }
