@@ -43,11 +43,11 @@ pub enum Error {
         what: &'static str,
     },
     /// The retry state machine received an event its state does not accept.
-    #[error("event {event} is not valid in state {state}")]
+    #[error("event `{event}` is not valid in state `{state}`")]
     InvalidTransition {
-        /// The state, as `Debug` prints it.
+        /// The state, in words.
         state: String,
-        /// The event, as `Debug` prints it.
+        /// The event, in words.
         event: String,
     },
 }

@@ -165,6 +165,24 @@ pub enum Event {
     Abort(String),
 }
 
+/// The event in words, for errors and logs.
+impl std::fmt::Display for Event {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::ApproachDone => f.write_str("approach done"),
+            Self::Contact => f.write_str("contact confirmed"),
+            Self::Halted => f.write_str("arm halted"),
+            Self::RetreatDone => f.write_str("retreat done"),
+            Self::BeliefUpdated => f.write_str("belief updated"),
+            Self::CandidateSelected => f.write_str("candidate selected"),
+            Self::NoCandidates => f.write_str("no candidates left"),
+            Self::TaskDone => f.write_str("task done"),
+            Self::Timeout => f.write_str("motion timed out"),
+            Self::Abort(why) => write!(f, "aborted ({why})"),
+        }
+    }
+}
+
 /// The bound on attempts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default)]
@@ -278,8 +296,8 @@ impl RetryMachine {
             (S::SelectNext, Event::NoCandidates) => Some(S::Failed(FailureReason::NoCandidates)),
             (_, e) => {
                 return Err(Error::InvalidTransition {
-                    state: format!("{:?}", self.state),
-                    event: format!("{e:?}"),
+                    state: self.state.to_string(),
+                    event: e.to_string(),
                 });
             }
         };
@@ -289,7 +307,7 @@ impl RetryMachine {
                 Ok(&self.state)
             }
             None => Err(Error::InvalidTransition {
-                state: format!("{:?}", self.state),
+                state: self.state.to_string(),
                 event: "any (the task is over)".into(),
             }),
         }
