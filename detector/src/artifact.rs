@@ -741,7 +741,9 @@ impl ModelArtifact {
     /// scale, K, λ, ε, γ or loss; [`Error::WeightsChecksum`] for weights that do not hash to
     /// the recorded digest; [`Error::BadWeight`] naming the tensor of a NaN, infinite or huge
     /// weight; the engine's [`Error::MissingTensor`], [`Error::MisshapedTensor`] and
-    /// [`Error::UnexpectedTensor`] for weights that do not fit the architecture.
+    /// [`Error::UnexpectedTensor`] for weights that do not fit the architecture;
+    /// [`Error::Robot`] for a config or weights file larger than copre reads
+    /// ([`copre_robot::input`]).
     pub fn load(dir: &Path) -> Result<Self> {
         let cfg_path = dir.join(CONFIG_FILE);
         let text = copre_robot::input::read_text(&cfg_path, "model config").map_err(|e| {

@@ -110,8 +110,8 @@ impl Manifest {
     /// other fields.
     ///
     /// # Errors
-    /// [`Error::Io`] if it cannot be read, [`Error::Data`] naming the line and column if it
-    /// does not parse or has a key it does not know, and naming the entry (`files[i]`) and
+    /// [`Error::Robot`] if it cannot be read or is too large ([`copre_robot::input`]),
+    /// [`Error::Data`] naming the line and column if it does not parse or has a key it does not know, and naming the entry (`files[i]`) and
     /// its path for an entry that is not a plain relative path inside the manifest's folder
     /// (absolute, or with `..`, or empty), or that names a recording an earlier entry names
     /// (a recording has one role).
@@ -306,7 +306,8 @@ pub type ResolvedFile = (PathBuf, Option<Role>, Option<String>);
 /// `role` `None` for files no manifest names.
 ///
 /// # Errors
-/// [`Error::Io`] for an unreadable folder, [`Error::Data`] for a missing path or a bad manifest.
+/// [`Error::Io`] for an unreadable folder, [`Error::Data`] for a missing path, a bad manifest,
+/// one recording given twice or two inputs with the same bytes (a copy).
 pub fn resolve_inputs(inputs: &[PathBuf]) -> Result<Vec<ResolvedFile>> {
     let mut out = Vec::new();
     for input in inputs {

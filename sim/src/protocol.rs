@@ -263,8 +263,9 @@ impl Manifest {
     /// Reads `dir/manifest.json`.
     ///
     /// # Errors
-    /// [`Error::Io`] if it cannot be read, [`Error::Protocol`] if it is not a manifest of this
-    /// format and version.
+    /// [`Error::Robot`] if it cannot be read or is larger than a text file copre reads
+    /// ([`copre_robot::input`]), [`Error::Protocol`] if it is not a manifest of this format and
+    /// version.
     pub fn read(dir: &Path) -> Result<Self> {
         let path = dir.join(MANIFEST_FILE);
         let text = copre_robot::input::read_text(&path, "protocol manifest")?;
