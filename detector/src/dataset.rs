@@ -110,13 +110,15 @@ impl Manifest {
     /// other fields.
     ///
     /// # Errors
-    /// [`Error::Robot`] if it cannot be read or is too large ([`copre_robot::input`]),
-    /// [`Error::Data`] naming the line and column if it does not parse or has a key it does not know, and naming the entry (`files[i]`) and
+    /// [`Error::Io`] if it cannot be read (or is not UTF-8), [`Error::Robot`] if it is larger
+    /// than copre reads ([`copre_robot::input`]), [`Error::Data`] naming the line and column if
+    /// it does not parse or has a key it does not know, and naming the entry (`files[i]`) and
     /// its path for an entry that is not a plain relative path inside the manifest's folder
     /// (absolute, or with `..`, or empty), or that names a recording an earlier entry names
     /// (a recording has one role).
     pub fn read(path: &Path) -> Result<Self> {
-        let text = copre_robot::input::read_text(path, "data manifest")?;
+        let text =
+            copre_robot::input::read_text(path, "data manifest").map_err(Error::from_read)?;
         let bad = |e: serde_json::Error| Error::Data {
             path: path.to_path_buf(),
             message: format!("not a data manifest: {e}"),
@@ -401,7 +403,8 @@ fn refuse_copies(files: &[ResolvedFile]) -> Result<()> {
                 path,
                 copre_robot::input::MAX_RECORDING_BYTES,
                 "recording",
-            )?;
+            )
+            .map_err(Error::from_read)?;
             let digest = Sha256::digest(&bytes).to_vec();
             if let Some(&j) = seen.get(&digest) {
                 let roles = match (files[j].1, files[i].1) {

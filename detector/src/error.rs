@@ -186,6 +186,17 @@ pub enum Error {
 /// The result type of the detector crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
+impl Error {
+    /// A bounded read's error ([`copre_robot::input`]) as this crate's: an I/O error stays
+    /// [`Error::Io`] (naming the file), a file too large is [`Error::Robot`].
+    pub(crate) fn from_read(e: copre_robot::Error) -> Self {
+        match e {
+            copre_robot::Error::Io { path, source } => Self::Io { path, source },
+            other => Self::Robot(other),
+        }
+    }
+}
+
 /// A tensor shape as `3 × 4` (`scalar` for no dimensions).
 fn shape_text(shape: &[usize]) -> String {
     if shape.is_empty() {

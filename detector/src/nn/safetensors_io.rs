@@ -70,7 +70,8 @@ pub fn load_safetensors_into(store: &mut ParamStore, path: &Path) -> Result<()> 
         path,
         copre_robot::input::MAX_RECORDING_BYTES,
         "weights file",
-    )?;
+    )
+    .map_err(Error::from_read)?;
     load_safetensors_bytes_into(store, &bytes, path)
 }
 
