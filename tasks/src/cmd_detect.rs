@@ -880,12 +880,22 @@ fn likely_link_at(
 ) -> Option<copre_detector::isolate::LinkFit> {
     let i = samples.partition_point(|s| s.state.t_secs < t_secs);
     let r = copre_detector::stream::residual_at(artifact, samples, i).ok()??;
-    let stats = &artifact.config.residual;
+    likely_link_of(artifact, chain, &samples[i].state.q_rad, &r)
+}
+
+/// The likely link of residual `r_nm` at `q`, weighted by the model's residual σ and fitted
+/// with its damping ([`copre_detector::isolate::likely_link`]).
+pub(crate) fn likely_link_of(
+    artifact: &ModelArtifact,
+    chain: &copre_robot::Chain,
+    q: &[f64],
+    r_nm: &[f64],
+) -> Option<copre_detector::isolate::LinkFit> {
     copre_detector::isolate::likely_link(
         chain,
-        &samples[i].state.q_rad,
-        &r,
-        &stats.sigma_nm,
+        q,
+        r_nm,
+        &artifact.config.residual.sigma_nm,
         artifact.config.damping,
     )
 }

@@ -93,17 +93,11 @@ fn likely_links(
     samples: &[Sample],
 ) -> anyhow::Result<Vec<(f64, String)>> {
     let residuals = copre_detector::stream::run_residuals(artifact, chain, samples)?;
-    let stats = &artifact.config.residual;
     Ok(residuals
         .into_iter()
         .filter_map(|(i, r)| {
-            let fit = copre_detector::isolate::likely_link(
-                chain,
-                &samples[i].state.q_rad,
-                &r,
-                &stats.sigma_nm,
-                artifact.config.damping,
-            )?;
+            let fit =
+                crate::cmd_detect::likely_link_of(artifact, chain, &samples[i].state.q_rad, &r)?;
             Some((samples[i].state.t_secs, fit.link))
         })
         .collect())
