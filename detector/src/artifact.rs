@@ -274,6 +274,19 @@ fn artifact_error(path: &Path, field: &str, message: impl Into<String>) -> Error
     }
 }
 
+/// A bounded read's error on a model file as [`Error::Artifact`] naming the file, its I/O
+/// error in the words `say` puts it in; a file too large stays [`Error::Robot`].
+fn read_error(
+    path: &Path,
+    field: &'static str,
+    say: impl Fn(&std::io::Error) -> String,
+) -> impl Fn(copre_robot::Error) -> Error {
+    move |e| match e {
+        copre_robot::Error::Io { source, .. } => artifact_error(path, field, say(&source)),
+        other => Error::Robot(other),
+    }
+}
+
 impl ModelArtifact {
     /// The artefact of a training result for `chain` (base frame = world for a fixed base),
     /// uncalibrated, with the paper's K, damping and the weighted-Jacobian score.
@@ -746,17 +759,11 @@ impl ModelArtifact {
     /// ([`copre_robot::input`]).
     pub fn load(dir: &Path) -> Result<Self> {
         let cfg_path = dir.join(CONFIG_FILE);
-        let text = copre_robot::input::read_text(&cfg_path, "model config").map_err(|e| {
-            let why = match e {
-                copre_robot::Error::Io { source, .. } => source.to_string(),
-                other => return Error::Robot(other),
-            };
-            artifact_error(
-                &cfg_path,
-                CONFIG_FILE,
-                format!("cannot read ({why}); is this a model folder written by `copre train`?"),
-            )
-        })?;
+        let text = copre_robot::input::read_text(&cfg_path, "model config").map_err(read_error(
+            &cfg_path,
+            CONFIG_FILE,
+            |e| format!("cannot read ({e}); is this a model folder written by `copre train`?"),
+        ))?;
         let mut config: ArtifactConfig = serde_json::from_str(&text)
             .map_err(|e| artifact_error(&cfg_path, CONFIG_FILE, format!("invalid: {e}")))?;
         check_config(&cfg_path, &config)?;
@@ -766,14 +773,9 @@ impl ModelArtifact {
             copre_robot::input::MAX_RECORDING_BYTES,
             "weights file",
         )
-        .map_err(|e| match e {
-            copre_robot::Error::Io { source, .. } => artifact_error(
-                &weights_file,
-                WEIGHTS_FILE,
-                format!("cannot read: {source}"),
-            ),
-            other => Error::Robot(other),
-        })?;
+        .map_err(read_error(&weights_file, WEIGHTS_FILE, |e| {
+            format!("cannot read: {e}")
+        }))?;
         let got = sha256_hex_bytes(&weights);
         match &config.weights_sha256 {
             Some(want) if *want != got => {
