@@ -382,7 +382,7 @@ fn model_check(chain: &Chain, runs: &[RunData], ignore: bool) -> anyhow::Result<
         }
     }
     for (j, v) in check.velocity.iter().enumerate() {
-        if let Some(v) = v.filter(|v| !v.agrees()) {
+        if let Some(v) = v.filter(|v| v.contradicts()) {
             eprintln!(
                 "warning: {}'s velocity reading in the training logs: {}; the model learns \
                  from it as it is (check the map's q̇ sign and unit: `copre log check`)",

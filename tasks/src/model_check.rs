@@ -132,7 +132,7 @@ impl Check {
             let hint: String = velocity
                 .iter()
                 .zip(&names)
-                .filter_map(|(v, name)| v.filter(|v| !v.agrees()).map(|v| (v, name)))
+                .filter_map(|(v, name)| v.filter(|v| v.contradicts()).map(|v| (v, name)))
                 .map(|(v, name)| format!("; {name}'s velocity: {}", v.verdict()))
                 .collect();
             let hint = if hint.is_empty() {
@@ -207,10 +207,10 @@ impl Check {
         }) || self.velocity_contradicts()
     }
 
-    /// Whether any joint's velocity reading is not its position's rate (see
-    /// [`VelocityFit::agrees`]).
+    /// Whether any joint's velocity reading contradicts its position's rate (see
+    /// [`VelocityFit::contradicts`]).
     pub fn velocity_contradicts(&self) -> bool {
-        self.velocity.iter().flatten().any(|v| !v.agrees())
+        self.velocity.iter().flatten().any(VelocityFit::contradicts)
     }
 
     /// The velocity readings' fits as a table.
@@ -219,7 +219,7 @@ impl Check {
             s,
             "
 velocity reading against the position's rate, per joint (q̇ = a·Δq/Δt on the \
-             samples where |Δq/Δt| ≥ {} rad/s; where it disagrees, the torque fits above used \
+             samples where |Δq/Δt| ≥ {} rad/s; where it contradicts, the torque fits above used \
              Δq/Δt instead):\n",
             crate::model_fit::SLIDING_SPEED_RAD_S
         );
@@ -379,7 +379,7 @@ velocity reading against the position's rate, per joint (q̇ = a·Δq/Δt on the
                 let mut t = map.transform(sig, n);
                 if sig == Signal::Qd {
                     for (j, v) in self.velocity.iter().enumerate() {
-                        if let Some(v) = v.filter(|v| !v.agrees() && v.gain.abs() > 1e-6) {
+                        if let Some(v) = v.filter(|v| v.contradicts() && v.gain.abs() > 1e-6) {
                             t.sign[j] *= v.gain.signum();
                             t.scale[j] /= v.gain.abs();
                             t.offset[j] /= v.gain;

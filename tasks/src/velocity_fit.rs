@@ -12,11 +12,16 @@ use crate::model_fit::SLIDING_SPEED_RAD_S;
 /// Fewest moving samples a joint's fit needs.
 pub const MIN_MOVING_SAMPLES: usize = 50;
 
-/// Largest gain error accepted, as a fraction (20 %). Errors of sign and unit are far outside
-/// it (deg/s reads 57.3 ×, rpm 9.55 ×, a reading of 0 reads 0 ×); a velocity filtered with a
-/// 10 ms lag on a 1 Hz motion reads 1/(1 + (2π · 1 · 0.01)²) ≈ 0.996 ×, and encoder
-/// quantisation only adds noise to Δq/Δt.
+/// Largest gain error that agrees, as a fraction (20 %). A velocity filtered with a 10 ms lag
+/// on a 1 Hz motion reads 1/(1 + (2π · 1 · 0.01)²) ≈ 0.996 ×, and encoder quantisation only adds
+/// noise to Δq/Δt; the simulated arms' broad runs read 0.90–1.05 ×.
 pub const VELOCITY_GAIN_TOLERANCE: f64 = 0.2;
+
+/// The gains between which a reading that does not agree is still taken for the velocity
+/// (filtered more heavily, or lagging): reported, neither corrected nor refused. Outside them
+/// the reading has another sign, another unit (deg/s reads 57.3 ×, rpm 9.55 ×) or is not the
+/// velocity (near 0 ×).
+pub const PLAUSIBLE_GAINS: (f64, f64) = (0.5, 2.0);
 
 /// One joint's fit.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,6 +36,12 @@ impl VelocityFit {
     /// Whether the reading is the position's rate within [`VELOCITY_GAIN_TOLERANCE`].
     pub fn agrees(&self) -> bool {
         (self.gain - 1.0).abs() <= VELOCITY_GAIN_TOLERANCE
+    }
+
+    /// Whether the reading contradicts the position's rate: a gain outside
+    /// [`PLAUSIBLE_GAINS`] (a flipped sign, another unit, not the velocity).
+    pub fn contradicts(&self) -> bool {
+        !(PLAUSIBLE_GAINS.0..=PLAUSIBLE_GAINS.1).contains(&self.gain)
     }
 
     /// The verdict in words.
@@ -51,8 +62,13 @@ impl VelocityFit {
             format!("SIGN FLIPPED: reads {a:.3} × the position's rate{unit}")
         } else if a.abs() < VELOCITY_GAIN_TOLERANCE {
             format!("NOT THE VELOCITY: reads {a:.3} × the position's rate")
-        } else {
+        } else if self.contradicts() {
             format!("SCALE: reads {a:.3} × the position's rate{unit}")
+        } else {
+            format!(
+                "reads {a:.3} × the position's rate: a filtered or lagging velocity? (taken as it \
+                 is)"
+            )
         }
     }
 }
@@ -97,14 +113,14 @@ pub fn fit_velocities<'a>(
 }
 
 /// `states` with the velocity of each joint whose reading contradicts its position's rate
-/// (`fits`, see [`VelocityFit::agrees`]) replaced by Δq/Δt (central; one-sided at the ends),
+/// (`fits`, see [`VelocityFit::contradicts`]) replaced by Δq/Δt (central; one-sided at the ends),
 /// so that checks that need the velocity (slow stretches, friction) can still be made.
 /// Returns the states unchanged when every fitted reading agrees.
 pub fn with_position_rate(states: &[JointState], fits: &[Option<VelocityFit>]) -> Vec<JointState> {
     let bad: Vec<usize> = fits
         .iter()
         .enumerate()
-        .filter(|(_, f)| f.is_some_and(|f| !f.agrees()))
+        .filter(|(_, f)| f.is_some_and(|f| f.contradicts()))
         .map(|(j, _)| j)
         .collect();
     let mut out = states.to_vec();
@@ -158,6 +174,17 @@ mod tests {
         assert!(flipped.verdict().starts_with("SIGN FLIPPED"), "{flipped:?}");
         let deg = fit(180.0 / std::f64::consts::PI)[0].unwrap();
         assert!(deg.verdict().contains("deg/s"), "{}", deg.verdict());
+        let filtered = fit(0.7)[0].unwrap();
+        assert!(
+            !filtered.agrees() && !filtered.contradicts(),
+            "{filtered:?}"
+        );
+        assert!(
+            filtered.verdict().contains("filtered"),
+            "{}",
+            filtered.verdict()
+        );
+        assert!(fit(-1.0)[0].unwrap().contradicts() && fit(57.3)[0].unwrap().contradicts());
         let zero = fit(0.0)[0].unwrap();
         assert!(
             zero.verdict().starts_with("NOT THE VELOCITY"),
