@@ -5,6 +5,8 @@
 //! Per joint, the gain `a` of q̇ ≈ a · Δq/Δt, least squares through the origin, on the samples
 //! where the joint moves; Δq/Δt is the central difference over the two neighbouring samples.
 
+use std::borrow::Cow;
+
 use copre_robot::JointState;
 
 use crate::model_fit::SLIDING_SPEED_RAD_S;
@@ -115,18 +117,21 @@ pub fn fit_velocities<'a>(
 /// `states` with the velocity of each joint whose reading contradicts its position's rate
 /// (`fits`, see [`VelocityFit::contradicts`]) replaced by Δq/Δt (central; one-sided at the ends),
 /// so that checks that need the velocity (slow stretches, friction) can still be made.
-/// Returns the states unchanged when every fitted reading agrees.
-pub fn with_position_rate(states: &[JointState], fits: &[Option<VelocityFit>]) -> Vec<JointState> {
+/// Borrows the states unchanged when no fitted reading contradicts.
+pub fn with_position_rate<'a>(
+    states: &'a [JointState],
+    fits: &[Option<VelocityFit>],
+) -> Cow<'a, [JointState]> {
     let bad: Vec<usize> = fits
         .iter()
         .enumerate()
         .filter(|(_, f)| f.is_some_and(|f| f.contradicts()))
         .map(|(j, _)| j)
         .collect();
-    let mut out = states.to_vec();
     if bad.is_empty() || states.len() < 2 {
-        return out;
+        return Cow::Borrowed(states);
     }
+    let mut out = states.to_vec();
     let last = states.len() - 1;
     for (i, st) in out.iter_mut().enumerate() {
         let (a, b) = (&states[i.saturating_sub(1)], &states[(i + 1).min(last)]);
@@ -139,7 +144,7 @@ pub fn with_position_rate(states: &[JointState], fits: &[Option<VelocityFit>]) -
             }
         }
     }
-    out
+    Cow::Owned(out)
 }
 
 #[cfg(test)]
@@ -198,7 +203,7 @@ mod tests {
         let states = swing(-1.0);
         let fits = fit_velocities([states.as_slice()], 2);
         let fixed = with_position_rate(&states, &fits);
-        let refit = fit_velocities([fixed.as_slice()], 2);
+        let refit = fit_velocities([&*fixed], 2);
         assert!((refit[0].unwrap().gain - 1.0).abs() < 1e-9, "{refit:?}");
         // The agreeing (here unfitted) joint is left as it was.
         assert!(
@@ -209,8 +214,8 @@ mod tests {
         );
         let clean = swing(1.0);
         assert_eq!(
-            with_position_rate(&clean, &fit_velocities([clean.as_slice()], 2)),
-            clean
+            *with_position_rate(&clean, &fit_velocities([clean.as_slice()], 2)),
+            *clean
         );
     }
 }
