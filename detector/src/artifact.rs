@@ -589,6 +589,13 @@ impl ModelArtifact {
                  this arm, with readings in its units?)"
             )));
         }
+        if gamma > 1e6 {
+            return Err(data_error(format!(
+                "the calibration runs give a threshold of {gamma:e}, above the 1e6 a model may \
+                 hold: the model does not fit these runs (another arm, other units, or a \
+                 diverged model?)"
+            )));
+        }
         let fa_t_per_set = sets
             .iter()
             .zip(&series)
@@ -990,12 +997,14 @@ fn check_config(path: &Path, c: &ArtifactConfig) -> Result<()> {
     }
     if let Some(cal) = &c.calibration {
         // γ = 0 would alarm on every sample; calibration floors it at the smallest positive f64.
+        // Above 10⁶ (a million newtons, or a whitened norm no residual of an arm reaches) the
+        // detector could never fire.
         check_value(
             path,
             "calibration.gamma",
             cal.gamma,
-            "a finite threshold > 0",
-            |g| g > 0.0,
+            "a finite threshold > 0 and at most 1e6",
+            |g| g > 0.0 && g <= 1e6,
         )?;
         for (i, (_, fa)) in cal.fa_t_per_set.iter().enumerate() {
             check_value(

@@ -262,6 +262,21 @@ impl RunData {
             });
         }
         let t = &rec.timing;
+        let (meta, stamps) = (rec.meta.sample_period_secs, t.median_period_secs);
+        if stamps > 0.0 && ((stamps / meta) - 1.0).abs() > crate::rate::RATE_TOLERANCE {
+            return Err(Error::Data {
+                path: path.to_path_buf(),
+                message: format!(
+                    "its metadata says a sample every {:.3} ms ({:.2} Hz), but its stamps are a \
+                     median {:.3} ms apart ({:.2} Hz); windows and rate checks go by the \
+                     metadata, so the two must agree: re-import or re-record it",
+                    meta * 1e3,
+                    1.0 / meta,
+                    stamps * 1e3,
+                    1.0 / stamps
+                ),
+            });
+        }
         let mut bad: Vec<usize> = t.gaps.iter().map(|(i, _)| *i).collect();
         bad.extend(&t.duplicates);
         bad.extend(&t.non_monotonic);
@@ -363,14 +378,16 @@ pub fn resolve_inputs(inputs: &[PathBuf]) -> Result<Vec<ResolvedFile>> {
     for (i, (path, _, _)) in out.iter().enumerate() {
         let key = std::fs::canonicalize(path).unwrap_or_else(|_| path.clone());
         if let Some(&j) = seen.get(&key) {
-            let role = |k: usize| out[k].1.map_or("no role", Role::name);
+            let roles = match (out[j].1, out[i].1) {
+                (None, None) => String::new(),
+                (a, b) => {
+                    let role = |r: Option<Role>| r.map_or("no role", Role::name);
+                    format!(" (as {} and as {})", role(a), role(b))
+                }
+            };
             return Err(Error::Data {
                 path: path.clone(),
-                message: format!(
-                    "given twice by the inputs (as {} and as {}); expected each recording once",
-                    role(j),
-                    role(i)
-                ),
+                message: format!("given twice by the inputs{roles}; expected each recording once"),
             });
         }
         seen.insert(key, i);

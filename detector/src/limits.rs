@@ -109,7 +109,7 @@ pub fn check_value(
     if value.is_finite() && ok(value) {
         Ok(())
     } else {
-        Err(out_of_range(path, field, value, expected))
+        Err(out_of_range(path, field, compact(value), expected))
     }
 }
 
@@ -124,6 +124,17 @@ fn check_each<T: Copy + Into<f64>>(
         check_value(path, format!("{field}[{i}]"), (*v).into(), expected, &ok)?;
     }
     Ok(())
+}
+
+/// `value` as a person reads it: plain, or in exponent form when it is very large or very
+/// small (1e308 rather than 309 digits).
+fn compact(value: f64) -> String {
+    let a = value.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e9).contains(&a) {
+        format!("{value:e}")
+    } else {
+        value.to_string()
+    }
 }
 
 /// The [`Error::OutOfRange`] of `field` = `value`.

@@ -99,6 +99,9 @@ pub enum RangeSignal {
     Velocity,
     /// The position's change over one sample, as a speed, rad/s.
     PositionStep,
+    /// The position's change over one sample as a speed, less the mean of the velocity
+    /// readings at its ends, rad/s.
+    PositionVersusVelocity,
     /// The torque reading, N·m.
     Torque,
 }
@@ -109,6 +112,9 @@ impl std::fmt::Display for RangeSignal {
             Self::Position => "position (rad)",
             Self::Velocity => "velocity (rad/s)",
             Self::PositionStep => "position step as a speed (rad/s)",
+            Self::PositionVersusVelocity => {
+                "position step beyond what its velocity readings show (rad/s)"
+            }
             Self::Torque => "torque (N·m)",
         })
     }
@@ -284,10 +290,34 @@ struct JointStuck {
     moving_since: Option<f64>,
     /// The largest torque magnitude read so far (a motor pressing at its saturation holds it).
     max_abs_tau: f64,
-    /// The position reading the current stretch holds and since when, while the velocity
-    /// reading says the joint moves.
-    q: Option<(f64, f64)>,
+    /// While the velocity reading says the joint moves: the position reading at the stretch's
+    /// start, since when, the velocity's integral since then and the last sample's time.
+    q: Option<PositionStretch>,
 }
+
+/// A stretch in which the velocity reading says a joint moves, to compare its position's
+/// change with the velocity's integral.
+#[derive(Clone, Copy, Debug)]
+struct PositionStretch {
+    q0: f64,
+    since: f64,
+    moved_rad: f64,
+    last_t: f64,
+}
+
+/// A position reading that moves by no more than this (rad, a few encoder counts: 2π/2¹⁴ is
+/// 0.38 mrad) plus [`STUCK_POSITION_SHARE`] of what its velocity reading integrates to is
+/// stuck: one count of flicker does not hide a stuck encoder.
+const STUCK_POSITION_RAD: f64 = 1e-3;
+
+/// The share of the velocity's integral a stuck position may still move by (a velocity in
+/// deg/s read as rad/s integrates to 57 × the motion: 1.7 %, which is a unit, not a stuck
+/// position).
+const STUCK_POSITION_SHARE: f64 = 0.01;
+
+/// The velocity's integral over a stuck stretch before it is a fault, rad: the joint must have
+/// moved by many encoder counts by its own velocity reading.
+const STUCK_POSITION_MOVED_RAD: f64 = 0.02;
 
 impl JointStuck {
     /// Updates with one joint's reading and command; the stuck signal and for how long, past
@@ -322,15 +352,29 @@ impl JointStuck {
                 self.moving_since = None;
             }
         }
-        match self.q {
-            Some((v, since)) if (q - v).abs() <= STUCK_TOLERANCE && qd.abs() >= MOVING_RAD_S => {
-                if verdict.is_none() && t - since >= STUCK_JOINT_SECS {
-                    verdict = Some((FrozenSignal::Position, t - since));
-                }
-            }
-            _ if qd.abs() >= MOVING_RAD_S => self.q = Some((q, t)),
-            _ => self.q = None,
+        if qd.abs() < MOVING_RAD_S {
+            self.q = None;
+            return verdict;
         }
+        let fresh = PositionStretch {
+            q0: q,
+            since: t,
+            moved_rad: 0.0,
+            last_t: t,
+        };
+        let mut st = self.q.unwrap_or(fresh);
+        st.moved_rad += qd * (t - st.last_t);
+        st.last_t = t;
+        if (q - st.q0).abs() > STUCK_POSITION_RAD + STUCK_POSITION_SHARE * st.moved_rad.abs() {
+            // The position follows: a new stretch from here.
+            st = fresh;
+        } else if verdict.is_none()
+            && t - st.since >= STUCK_JOINT_SECS
+            && st.moved_rad.abs() >= STUCK_POSITION_MOVED_RAD
+        {
+            verdict = Some((FrozenSignal::Position, t - st.since));
+        }
+        self.q = Some(st);
         verdict
     }
 }
@@ -408,9 +452,18 @@ impl Ranges {
             }
             if let Some(p) = prev {
                 let dt = st.t_secs - p.state.t_secs;
-                let speed = (st.q_rad[j] - p.state.q_rad[j]).abs() / dt;
-                if dt > 0.0 && speed > self.velocity[j] {
-                    return Some(out(RangeSignal::PositionStep, speed, self.velocity[j]));
+                let rate = (st.q_rad[j] - p.state.q_rad[j]) / dt;
+                if dt > 0.0 && rate.abs() > self.velocity[j] {
+                    return Some(out(RangeSignal::PositionStep, rate.abs(), self.velocity[j]));
+                }
+                // A step the velocity readings at both ends do not show, by more than the
+                // joint's speed limit (half the bound): a glitch of the position reading. A
+                // real motion's rate over one period stays within its accelerations of the
+                // readings' mean.
+                let mean = 0.5 * (st.qd_rad_s[j] + p.state.qd_rad_s[j]);
+                let limit = 0.5 * self.velocity[j];
+                if dt > 0.0 && (rate - mean).abs() > limit {
+                    return Some(out(RangeSignal::PositionVersusVelocity, rate - mean, limit));
                 }
             }
         }
@@ -1107,6 +1160,28 @@ mod tests {
             ),
             "{f:?}"
         );
+        // The same, its position flickering by one encoder count (0.4 mrad).
+        let (_, f) = first_fault(&|s, t| {
+            if t >= 0.5 {
+                s.state.q_rad[0] = 0.15 + 4e-4 * ((t / dt).round() % 2.0);
+            }
+        })
+        .expect("a stuck position flickering by a count");
+        assert!(
+            matches!(
+                f,
+                FaultKind::StuckJoint {
+                    signal: FrozenSignal::Position,
+                    ..
+                }
+            ),
+            "{f:?}"
+        );
+        // A velocity read in deg/s (57.3 × the position's rate) is a unit, not a stuck position.
+        assert!(
+            first_fault(&|s, _| s.state.qd_rad_s[0] *= 57.3).is_none(),
+            "a velocity in other units is not a stuck position"
+        );
         // Saturated: the torque climbs to 2 N·m and holds there.
         assert!(
             first_fault(&|s, t| s.state.tau_nm[1] = (4.0 * t).min(2.0)).is_none(),
@@ -1152,6 +1227,20 @@ mod tests {
         assert_eq!(
             signal(check(&|s| s.state.q_rad[0] = 0.2)),
             Some(RangeSignal::PositionStep)
+        );
+        // 0.04 rad in 10 ms (4 rad/s) while both velocity readings say 0: a position glitch;
+        // a step of 2 rad/s while the velocity reading rises from 0 to 4 rad/s (a mean of 2) is
+        // a motion.
+        assert_eq!(
+            signal(check(&|s| s.state.q_rad[0] = 0.04)),
+            Some(RangeSignal::PositionVersusVelocity)
+        );
+        assert_eq!(
+            check(&|s| {
+                s.state.q_rad[0] = 0.02;
+                s.state.qd_rad_s[0] = 4.0;
+            }),
+            None
         );
     }
 

@@ -100,10 +100,13 @@ pub(crate) fn load(
             urdf_rs::JointType::Revolute if joint.mimic.is_none() => Some(JointKind::Revolute),
             urdf_rs::JointType::Continuous if joint.mimic.is_none() => Some(JointKind::Continuous),
             ref other => {
-                let mut kind = format!("{other:?}").to_lowercase();
-                if joint.mimic.is_some() {
-                    kind.push_str(" (mimic)");
-                }
+                let kind = if joint.mimic.is_some() {
+                    // A mimic joint is a revolute or continuous one driven by another: not a
+                    // joint of its own to read or command.
+                    "a mimic joint (it follows another joint)".to_owned()
+                } else {
+                    format!("{other:?}").to_lowercase()
+                };
                 return Err(Error::UnsupportedJoint {
                     joint: joint.name.clone(),
                     kind,

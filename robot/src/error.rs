@@ -53,10 +53,7 @@ pub enum Error {
     /// A URDF's inertial or joint limit is physically impossible (a negative or
     /// non-positive-definite inertia, a massless robot, an infinite or reversed limit).
     /// [`crate::ChainOptions::allow_nonphysical`] accepts such a model on purpose.
-    #[error(
-        "URDF {origin}: {element}: {field} = {value} is not physical: expected {expected} \
-         (ChainOptions::allow_nonphysical accepts it on purpose)"
-    )]
+    #[error("URDF {origin}: {element}: {field} = {value} is not physical: expected {expected}")]
     Nonphysical {
         /// Where the URDF came from.
         origin: String,
@@ -70,7 +67,10 @@ pub enum Error {
         expected: String,
     },
     /// A joint kind copre does not model (prismatic, floating, planar, spherical).
-    #[error("joint `{joint}` is {kind}; only revolute, continuous and fixed joints are supported")]
+    #[error(
+        "joint `{joint}` is {kind}; only revolute, continuous and fixed joints (without mimic) \
+         are supported"
+    )]
     UnsupportedJoint {
         /// The joint's name.
         joint: String,

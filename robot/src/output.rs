@@ -41,7 +41,7 @@ fn resolved(path: &Path) -> Option<PathBuf> {
 /// # Errors
 /// What is wrong, in words.
 pub fn check_output_file(out: &Path, inputs: &[&Path]) -> Result<(), String> {
-    if out.file_name().is_none() {
+    if out.file_name().is_none() || out.as_os_str().to_string_lossy().ends_with('/') {
         return Err("names a folder, not a file".to_owned());
     }
     if let Ok(meta) = std::fs::symlink_metadata(out) {
@@ -63,12 +63,52 @@ pub fn check_output_file(out: &Path, inputs: &[&Path]) -> Result<(), String> {
             );
         }
     }
-    match inputs.iter().find(|i| same_file(out, i)) {
-        Some(i) => Err(format!(
+    if let Some(i) = inputs.iter().find(|i| same_file(out, i)) {
+        return Err(format!(
             "is the same file as the input {}; writing it would destroy the input",
             i.display()
+        ));
+    }
+    check_folder_writable(out)
+}
+
+/// Checks that the folder `out` would be written in exists, is a folder and takes new files
+/// (probed with a temporary file, removed at once), so that a command refuses an output it
+/// cannot write before it does its work.
+///
+/// # Errors
+/// What is wrong, in words.
+pub fn check_folder_writable(out: &Path) -> Result<(), String> {
+    let folder = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    match std::fs::metadata(folder) {
+        Err(_) => {
+            return Err(format!(
+                "the folder {} does not exist; create it first",
+                folder.display()
+            ));
+        }
+        Ok(m) if !m.is_dir() => {
+            return Err(format!("{} is not a folder", folder.display()));
+        }
+        Ok(_) => {}
+    }
+    match tempfile::Builder::new()
+        .prefix(".copre-write-check.")
+        .tempfile_in(folder)
+    {
+        Ok(_) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::PermissionDenied => Err(format!(
+            "the folder {} is not writable (permission denied)",
+            folder.display()
         )),
-        None => Ok(()),
+        Err(e) => Err(format!(
+            "cannot create a file in the folder {}: {}",
+            folder.display(),
+            e
+        )),
     }
 }
 
@@ -149,6 +189,20 @@ mod tests {
             std::fs::hard_link(&input, &hard).unwrap();
             assert!(check_output_file(&hard, &[&input]).is_err());
         }
+    }
+
+    #[test]
+    fn an_output_in_a_missing_folder_or_under_a_file_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let err = check_output_file(&d.join("nodir/x.csv"), &[]).unwrap_err();
+        assert!(err.contains("does not exist"), "{err}");
+        std::fs::write(d.join("file"), "x").unwrap();
+        let err = check_output_file(&d.join("file/x.csv"), &[]).unwrap_err();
+        assert!(err.contains("is not a folder"), "{err}");
+        assert!(check_output_file(&d.join("x.csv"), &[]).is_ok());
+        // The probe leaves nothing behind.
+        assert_eq!(std::fs::read_dir(d).unwrap().count(), 1);
     }
 
     #[test]

@@ -145,7 +145,7 @@ pub fn paper_stacks(gravity_m_s2: f64, table_friction: f64) -> Result<Vec<BookSt
 }
 
 /// The link-contact trials' boxes: the paper's five masses and sliding resistances in boxes of
-/// the books' footprint, all `height_m` tall (light boxes: the density follows from the mass),
+/// `footprint_m` (x, y), all `height_m` tall (light boxes: the density follows from the mass),
 /// named `box-<grams>g`.
 ///
 /// # Errors
@@ -153,21 +153,15 @@ pub fn paper_stacks(gravity_m_s2: f64, table_friction: f64) -> Result<Vec<BookSt
 pub fn paper_boxes(
     gravity_m_s2: f64,
     table_friction: f64,
+    footprint_m: [f64; 2],
     height_m: f64,
 ) -> Result<Vec<BookStack>> {
     PAPER_STACK_MASSES_KG
         .iter()
         .zip(PAPER_SLIDING_RESISTANCE_N)
         .map(|(&m, f)| {
-            let density = m / (BOOK_FOOTPRINT_M[0] * BOOK_FOOTPRINT_M[1] * height_m);
-            let mut b = BookStack::new(
-                m,
-                f,
-                BOOK_FOOTPRINT_M,
-                density,
-                gravity_m_s2,
-                table_friction,
-            )?;
+            let density = m / (footprint_m[0] * footprint_m[1] * height_m);
+            let mut b = BookStack::new(m, f, footprint_m, density, gravity_m_s2, table_friction)?;
             b.name = format!("box-{:.0}g", m * 1000.0);
             Ok(b)
         })

@@ -523,10 +523,31 @@ pub fn folds_of(robot: RobotKind, files: &[ManifestEntry]) -> Vec<Fold> {
         .collect()
 }
 
-/// Creates `dir` if needed, checks it is writable, and removes an old manifest.
+/// Whether `path` is a manifest this module wrote (its `format` is [`MANIFEST_FORMAT`]), not
+/// a user's manifest of their own logs.
+fn is_protocol_manifest(path: &Path) -> bool {
+    #[derive(Deserialize)]
+    struct Probe {
+        format: Option<String>,
+    }
+    copre_robot::input::read_text(path, "protocol manifest")
+        .ok()
+        .and_then(|t| serde_json::from_str::<Probe>(&t).ok())
+        .is_some_and(|p| p.format.as_deref() == Some(MANIFEST_FORMAT))
+}
+
+/// Files an earlier recording of the protocol (and the benchmark's extra trials beside it)
+/// leaves in its folder besides its `.mcap` files.
+const RECORDING_FOLDER_FILES: [&str; 2] = [MANIFEST_FILE, "extra_trials.json"];
+
+/// Creates `dir` if needed and checks it is writable. A folder that already holds something is
+/// taken only when it is an earlier recording (it has this module's manifest, and nothing but
+/// `.mcap` files, the manifest and the benchmark's `extra_trials.json`): it is replaced whole,
+/// its recordings removed, so that old and new files never mix.
 ///
 /// # Errors
-/// [`Error::Io`] naming the folder if it cannot be created or written.
+/// [`Error::Io`] naming the folder if it cannot be created or written; [`Error::Protocol`] for
+/// a folder that holds other files, or recordings without a protocol manifest.
 pub fn prepare_output_dir(dir: &Path) -> Result<()> {
     let io = |source| Error::Io {
         path: dir.to_path_buf(),
@@ -536,12 +557,36 @@ pub fn prepare_output_dir(dir: &Path) -> Result<()> {
     let probe = dir.join(".copre-write-probe");
     std::fs::write(&probe, b"").map_err(io)?;
     std::fs::remove_file(&probe).map_err(io)?;
-    let manifest = dir.join(MANIFEST_FILE);
-    if manifest.exists() {
-        std::fs::remove_file(&manifest).map_err(|source| Error::Io {
-            path: manifest,
-            source,
-        })?;
+    let refuse = |message: String| Error::Protocol {
+        path: dir.to_path_buf(),
+        message,
+    };
+    let mut old = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(io)? {
+        let entry = entry.map_err(io)?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name.starts_with('.') && name.ends_with(".partial") {
+            continue; // a writer's temporary file: the writers clean these up
+        }
+        let is_file = entry.file_type().map_err(io)?.is_file();
+        let ours = name.ends_with(".mcap") || RECORDING_FOLDER_FILES.contains(&name.as_str());
+        if !(is_file && ours) {
+            return Err(refuse(format!(
+                "holds `{name}`, which no recording of the protocol writes; name a new or empty \
+                 folder (a folder of an earlier recording is replaced whole)"
+            )));
+        }
+        old.push(entry.path());
+    }
+    if !old.is_empty() && !is_protocol_manifest(&dir.join(MANIFEST_FILE)) {
+        return Err(refuse(format!(
+            "holds {} file(s) and no {MANIFEST_FILE} of an earlier `copre sim record`; name a \
+             new or empty folder",
+            old.len()
+        )));
+    }
+    for path in old {
+        std::fs::remove_file(&path).map_err(|source| Error::Io { path, source })?;
     }
     Ok(())
 }

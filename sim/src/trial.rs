@@ -367,8 +367,22 @@ pub fn run_trial(
             let pose = cell.link_obstacle_pose(s).ok_or(Error::InvalidParameter {
                 name: "trial kind",
                 value: f64::NAN,
-                expected: "a robot with link-contact trials (the G1)",
+                expected: "a robot with link-contact trials",
             })?;
+            if let Some((centre, half)) = obstacle
+                .as_ref()
+                .and_then(|o| o.pedestal(cell.table_top_z_m()))
+            {
+                let pedestal = crate::scene::BoxObject {
+                    name: "pedestal".into(),
+                    half_extents_m: half,
+                    mass_kg: 1.0,
+                    friction: spec.scene.table_friction,
+                    friction_rule: rapier3d::prelude::CoefficientCombineRule::Average,
+                };
+                let at = copre_robot::math::Isometry3::translation(centre[0], centre[1], centre[2]);
+                arm.add_fixed_object(&pedestal, &at)?;
+            }
             Some(arm.add_object(&s.object(), &pose)?)
         }
         (None, _) => None,

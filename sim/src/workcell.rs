@@ -28,7 +28,7 @@ use nalgebra::{Matrix3, Rotation3, Translation3};
 
 use crate::controller::G1Controller;
 use crate::sdk::ArxSdkConfig;
-use crate::{BookStack, EeShape, RobotKind, SceneConfig};
+use crate::{BOOK_FOOTPRINT_M, BookStack, EeShape, RobotKind, SceneConfig};
 use copre_motion::{CartesianPath, TimeScaling};
 
 /// The pushing speeds of the paper, m/s.
@@ -91,6 +91,35 @@ pub struct LinkObstacle {
     pub centre_y_m: f64,
     /// The box's height, m.
     pub height_m: f64,
+    /// The box's footprint along x and y, m.
+    pub footprint_m: [f64; 2],
+    /// Height of the fixed pedestal the box stands on, above the table, m (0: on the table).
+    /// The pedestal's top carries the table's friction, so the box slides on it as on the table.
+    pub raised_m: f64,
+}
+
+impl LinkObstacle {
+    /// The pedestal's centre and half extents (`None` when the box stands on the table): 5 mm
+    /// wider than the box on either side, from 1 cm behind its face to 15 cm beyond its back
+    /// (room for the push).
+    pub fn pedestal(&self, table_top_z_m: f64) -> Option<([f64; 3], [f64; 3])> {
+        if self.raised_m <= 0.0 {
+            return None;
+        }
+        let (x0, x1) = (
+            self.face_x_m - 0.01,
+            self.face_x_m + self.footprint_m[0] + 0.15,
+        );
+        let half_y = self.footprint_m[1] / 2.0 + 0.005;
+        Some((
+            [
+                (x0 + x1) / 2.0,
+                self.centre_y_m,
+                table_top_z_m + self.raised_m / 2.0,
+            ],
+            [(x1 - x0) / 2.0, half_y, self.raised_m / 2.0],
+        ))
+    }
 }
 
 fn from_columns(x: Vector3, y: Vector3, z: Vector3) -> UnitQuaternion {
@@ -132,7 +161,20 @@ impl Workcell {
                         vec![0.0, 1.2, 0.6, -0.7, 0.0, 0.0],
                         vec![0.0, 1.5, 1.0, -0.9, 0.0, 0.0],
                     ],
-                    link_obstacle: None,
+                    // The forearm (link3) runs 25–40 cm above the table from the elbow (y ≈
+                    // 6 cm) down to the wrist (y ≈ 25 cm) and sweeps 3–7 cm along +x during the
+                    // push where the box stands. A box 10 cm wide on a 25 cm pedestal between
+                    // the elbow's housing (y < 8.5 cm) and the hand (y > 20.5 cm), its face
+                    // 1.5–3.3 cm ahead of the forearm's at the start, is met by the forearm
+                    // alone, about half way through the push.
+                    link_obstacle: Some(LinkObstacle {
+                        body: 2,
+                        face_x_m: 0.015,
+                        centre_y_m: 0.145,
+                        height_m: 0.14,
+                        footprint_m: [BOOK_FOOTPRINT_M[0], 0.10],
+                        raised_m: 0.25,
+                    }),
                 }
             }
             RobotKind::G1 => Self {
@@ -166,6 +208,8 @@ impl Workcell {
                     face_x_m: 0.13,
                     centre_y_m: -0.32,
                     height_m: 0.14,
+                    footprint_m: BOOK_FOOTPRINT_M,
+                    raised_m: 0.0,
                 }),
             },
         }
@@ -246,7 +290,7 @@ impl Workcell {
     pub fn link_obstacle_pose(&self, object: &BookStack) -> Option<Isometry3> {
         let o = self.link_obstacle.as_ref()?;
         Some(object.resting_pose(
-            self.table_top_z_m(),
+            self.table_top_z_m() + o.raised_m,
             [o.face_x_m + object.footprint_m[0] / 2.0, o.centre_y_m],
         ))
     }

@@ -20,9 +20,10 @@ pub enum BenchCommand {
     /// sample. The shapes are those of the PyTorch references in `shared/bench/`
     /// (`torch_reference.py` for copre, `torch_next.py` for next).
     Detector {
-        /// Joints of the synthetic training benchmark (6 = ARX, 7 = G1).
-        #[arg(long, default_value_t = 6)]
-        joints: usize,
+        /// Joints of the synthetic training benchmark (6 = ARX, 7 = G1; 1–16, the chains copre
+        /// reads).
+        #[arg(long, default_value_t = 6, value_parser = clap::value_parser!(u8).range(1..=16))]
+        joints: u8,
         /// The network to time: CoPRE's transformer, the NEXT baseline's LSTM (2×128, history
         /// 50) or the GRU family's.
         #[arg(long, value_enum, default_value_t = MethodArg::Copre)]
@@ -66,9 +67,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<ExitCode> {
             model,
             recording,
         } => {
-            if joints == 0 {
-                return Err(usage(anyhow::anyhow!("--joints must be at least 1")));
-            }
+            let joints = usize::from(joints);
             let method = BenchMethod::from(method);
             println!("{}", method.describe(joints));
             for threads in [1, 2] {

@@ -616,8 +616,12 @@ fn record_extra(
     let payload = payload_runs(&stacks, profile.payloads_kg(), profile.payload_repeats());
     let link = match &copre_sim::workcell::Workcell::of(robot).link_obstacle {
         Some(o) => {
-            let boxes =
-                copre_sim::paper_boxes(scene.gravity_m_s2, scene.table_friction, o.height_m)?;
+            let boxes = copre_sim::paper_boxes(
+                scene.gravity_m_s2,
+                scene.table_friction,
+                o.footprint_m,
+                o.height_m,
+            )?;
             let (repeats, speeds) = profile.link_repeats();
             link_runs(&boxes, repeats, speeds)
         }
@@ -724,6 +728,9 @@ pub fn prepare_data(
         0.0
     };
     let t1 = Instant::now();
+    if !recorded {
+        check_data_manifest(&dir)?;
+    }
     let extra = read_extra(&dir)?;
     let dataset = Dataset::read(&dir, &extra)?;
     if dataset.robot != robot {
@@ -748,6 +755,33 @@ pub fn prepare_data(
         record_secs,
         load_secs: t1.elapsed().as_secs_f64(),
     })
+}
+
+/// Checks a `--data` folder's manifest as `copre train` does (entries inside the folder, each
+/// recording once, no copies) and each contact trial's sliding resistance (finite, 0–1000 N).
+fn check_data_manifest(dir: &Path) -> anyhow::Result<()> {
+    copre_detector::dataset::resolve_inputs(&[dir.to_path_buf()]).map_err(usage)?;
+    let path = dir.join(copre_sim::protocol::MANIFEST_FILE);
+    let text = copre_robot::input::read_text(&path, "protocol manifest").map_err(usage)?;
+    let m: Manifest = serde_json::from_str(&text).map_err(|e| {
+        usage(anyhow::anyhow!(
+            "{}: not a protocol manifest: {e}",
+            path.display()
+        ))
+    })?;
+    for (i, f) in m.files.iter().enumerate() {
+        if let Some(v) = f.f_ref_n
+            && !(v.is_finite() && v > 0.0 && v <= 1000.0)
+        {
+            return Err(usage(anyhow::anyhow!(
+                "{}: files[{i}] (`{}`): f_ref_n = {v:e}: expected the stack's sliding \
+                 resistance, a force in (0, 1000] N",
+                path.display(),
+                f.file
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// The data table: files per role and kind, and their use.
@@ -1094,6 +1128,31 @@ pub fn standard_notes(ds: &Dataset) -> Vec<String> {
     n
 }
 
+/// Refuses (exit 2, before any work) an `--out` that is a file, or that is or holds an input
+/// folder: the report, results and plots would land among the recordings.
+fn check_out_dir(out: &Path, inputs: &[&Path]) -> anyhow::Result<()> {
+    if out.exists() && !out.is_dir() {
+        return Err(usage(anyhow::anyhow!(
+            "--out {}: exists and is not a folder; name the folder for the report",
+            out.display()
+        )));
+    }
+    let canon = |p: &Path| std::fs::canonicalize(p).ok();
+    if let Some(o) = canon(out) {
+        for input in inputs {
+            if canon(input).is_some_and(|i| i.starts_with(&o)) {
+                return Err(usage(anyhow::anyhow!(
+                    "--out {}: is or holds the input folder {}; name a folder of its own for the \
+                     report",
+                    out.display(),
+                    input.display()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// `copre benchmark`.
 pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
     let start = Instant::now();
@@ -1101,6 +1160,8 @@ pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
     if seeds.is_empty() {
         return Err(usage(anyhow::anyhow!("--seeds: give at least one seed")));
     }
+    let inputs: Vec<&Path> = a.logs.iter().chain(&a.data).map(PathBuf::as_path).collect();
+    check_out_dir(&a.out, &inputs)?;
     let robot: RobotKind = match (a.robot, &a.logs) {
         (_, Some(dir)) => {
             let settings = crate::logs_bench::LogBenchSettings {

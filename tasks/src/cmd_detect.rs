@@ -862,11 +862,40 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
         with_unit(gamma, 6, unit),
         a.merge_secs
     );
+    if let Some(note) = long_event_note(&events, &run.samples, &a.file) {
+        println!("{note}");
+    }
     if let Some(out) = &a.out {
         write_output(out, &a.file, &outs, gamma)?;
         println!("wrote {}", out.display());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A note when one event covers more than half of a recording of at least 5 s: a contact
+/// rarely lasts that long, while a torque sign or scale unlike the training logs' (or another
+/// arm's readings) puts the residual off from the start and keeps it there.
+fn long_event_note(
+    events: &[Event],
+    samples: &[copre_robot::Sample],
+    file: &std::path::Path,
+) -> Option<String> {
+    let (first, last) = (samples.first()?.state.t_secs, samples.last()?.state.t_secs);
+    let span = last - first;
+    let e = events
+        .iter()
+        .max_by(|a, b| (a.end_secs - a.start_secs).total_cmp(&(b.end_secs - b.start_secs)))?;
+    let share = (e.end_secs - e.start_secs) / span;
+    (span >= 5.0 && share > 0.5).then(|| {
+        format!(
+            "note: the event at {:.3} s lasts {:.0} % of the recording; a contact rarely lasts \
+             that long, while a torque sign or scale unlike the training logs' looks like this: \
+             `copre log check {}` compares the torques with the URDF's gravity model",
+            e.start_secs,
+            100.0 * share,
+            file.display()
+        )
+    })
 }
 
 /// The link whose force best explains the residual at the first sample at or after `t_secs`

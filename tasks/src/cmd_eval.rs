@@ -220,6 +220,7 @@ pub fn label_words(blips: usize, min_event_secs: f64, short: usize, k: usize) ->
 
 /// `copre eval`.
 pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
+    copre_tasks::check_distinct_inputs(&a.files)?;
     if let Some(json) = &a.json {
         let model = copre_tasks::model_files(&a.model);
         let mut inputs: Vec<&std::path::Path> = a.files.iter().map(PathBuf::as_path).collect();

@@ -101,13 +101,24 @@ fn resolve(
 ) -> anyhow::Result<usize> {
     match (c, header) {
         (ColumnRef::Index(i), _) => Ok(*i),
-        (ColumnRef::Name(n), Some(h)) => h.iter().position(|x| x.trim() == n).ok_or_else(|| {
-            usage(anyhow!(
-                "{}, line 1: no column named `{n}` (columns: {})",
-                file.display(),
-                h.iter().collect::<Vec<_>>().join(", ")
-            ))
-        }),
+        (ColumnRef::Name(n), Some(h)) => {
+            let matches: Vec<usize> = (0..h.len()).filter(|&i| h[i].trim() == n).collect();
+            match matches[..] {
+                [i] => Ok(i),
+                [] => Err(usage(no_such_column(file, h, n))),
+                _ => Err(usage(anyhow!(
+                    "{}, line 1: {} columns are named `{n}` (columns {}); the map cannot tell \
+                     them apart: rename one, or name it by its zero-based index",
+                    file.display(),
+                    matches.len(),
+                    matches
+                        .iter()
+                        .map(usize::to_string)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))),
+            }
+        }
         (ColumnRef::Name(n), None) => Err(usage(anyhow!(
             "{}: column `{n}` is named but the map says the file has no header; use indices",
             file.display()
@@ -115,7 +126,80 @@ fn resolve(
     }
 }
 
+/// Why the header has no column `n`: an empty file, a header of one cell (a delimiter other
+/// than the map's), or a name that is not there.
+fn no_such_column(file: &Path, h: &csv::StringRecord, n: &str) -> anyhow::Error {
+    let cells: Vec<&str> = h.iter().collect();
+    if cells.iter().all(|c| c.trim().is_empty()) {
+        return anyhow!("{}: the file is empty (no header line)", file.display());
+    }
+    if let [one] = cells[..]
+        && let Some(d) = [';', '\t', ',', '|', ' ']
+            .into_iter()
+            .find(|d| one.contains(*d) && one.split(*d).any(|c| c.trim() == n))
+    {
+        return anyhow!(
+            "{}, line 1: the header is one column `{one}`; its names are separated by {:?}: is \
+             `csv.delimiter` in the map right?",
+            file.display(),
+            d.to_string()
+        );
+    }
+    anyhow!(
+        "{}, line 1: no column named `{n}` (columns: {})",
+        file.display(),
+        cells.join(", ")
+    )
+}
+
+/// Refuses a column that two signals (or two joints, or the time and a signal) read.
+fn check_distinct_columns(file: &Path, r: &Resolved) -> anyhow::Result<()> {
+    let mut uses: Vec<(usize, String)> = Vec::new();
+    if let Some(t) = r.time {
+        uses.push((t, "time".to_owned()));
+    }
+    for (key, cols) in [
+        ("q", Some(&r.q)),
+        ("qd", Some(&r.qd)),
+        ("tau", Some(&r.tau)),
+        ("q_cmd", r.q_cmd.as_ref()),
+        ("qd_cmd", r.qd_cmd.as_ref()),
+        ("tau_ff", r.tau_ff.as_ref()),
+    ] {
+        for (j, &c) in cols.into_iter().flatten().enumerate() {
+            uses.push((c, format!("{key} of joint {}", j + 1)));
+        }
+    }
+    if let Some(c) = r.contact {
+        uses.push((c, "contact".to_owned()));
+    }
+    uses.sort_by_key(|(c, _)| *c);
+    for w in uses.windows(2) {
+        if w[0].0 == w[1].0 {
+            return Err(usage(anyhow!(
+                "{}: the column at index {} (zero-based) is mapped twice, as {} and as {}; each \
+                 signal reads its own column",
+                file.display(),
+                w[0].0,
+                w[0].1,
+                w[1].1
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn resolve_all(
+    file: &Path,
+    header: Option<&csv::StringRecord>,
+    m: &ImportMap,
+) -> anyhow::Result<Resolved> {
+    let r = resolve_columns(file, header, m)?;
+    check_distinct_columns(file, &r)?;
+    Ok(r)
+}
+
+fn resolve_columns(
     file: &Path,
     header: Option<&csv::StringRecord>,
     m: &ImportMap,
@@ -467,6 +551,37 @@ pub fn import_csv(a: &CsvArgs) -> anyhow::Result<ExitCode> {
     write_recording(a, &map, &chain, &urdf_text, &rows, out)
 }
 
+/// Refuses an empty robot name, and a name of a robot copre knows (the ARX L5, the G1 right
+/// arm) given with a URDF whose joints are not that robot's: later commands pick the robot's
+/// settings (base link, windows) by this name.
+fn check_robot_name(map_path: &Path, name: &str, chain: &Chain) -> anyhow::Result<()> {
+    if name.trim().is_empty() || name.chars().any(char::is_control) || name.len() > 200 {
+        return Err(usage(anyhow!(
+            "{}: `robot` = {name:?}: expected the arm's name (up to 200 printable characters), \
+             or leave it out to take the URDF's file name",
+            map_path.display()
+        )));
+    }
+    for known in [
+        copre_robot::models::arx_l5,
+        copre_robot::models::g1_right_arm,
+    ] {
+        let Ok(k) = known() else { continue };
+        if k.robot_name() == name && k.joint_names() != chain.joint_names() {
+            return Err(usage(anyhow!(
+                "{}: `robot` = \"{name}\" is the name of copre's {} model ({} joints: {}), but \
+                 the URDF's joints are {}; name the arm as it is, or give its own URDF",
+                map_path.display(),
+                name,
+                k.dof(),
+                k.joint_names().join(", "),
+                chain.joint_names().join(", ")
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn write_recording(
     a: &CsvArgs,
     map: &ImportMap,
@@ -483,6 +598,19 @@ fn write_recording(
         // Times increase strictly (checked on reading), so the median is > 0.
         TimeSource::Column { .. } => dts[dts.len() / 2],
     };
+    let (lo, hi) = crate::import_map::RATE_HZ_RANGE;
+    if !(lo..=hi).contains(&(1.0 / period)) {
+        return Err(usage(anyhow!(
+            "{}: the time column gives a median sample period of {period} s ({:.6} Hz), \
+             outside the {lo}–{hi} Hz an arm's log can have; is `time.unit` right (s, ms, \
+             us or ns)?",
+            a.map.display(),
+            1.0 / period
+        )));
+    }
+    if let Some(name) = map.robot.as_deref() {
+        check_robot_name(&a.map, name, chain)?;
+    }
     let robot = map.robot.clone().unwrap_or_else(|| {
         a.urdf
             .file_stem()

@@ -74,8 +74,9 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<ExitCode> {
                 m.push(".map.toml");
                 m.into()
             });
-            copre_tasks::check_output("--out", &out, &[&file, &map])?;
-            copre_tasks::check_output("--map", &map, &[&file, &out])?;
+            copre_tasks::check_distinct_outputs(&[("--out", &out), ("--map", &map)])?;
+            copre_tasks::check_output("--out", &out, &[&file])?;
+            copre_tasks::check_output("--map", &map, &[&file])?;
             let rows = export(&file, &out, &map)?;
             println!(
                 "wrote {rows} rows to {} and its import map to {}",
@@ -111,6 +112,7 @@ fn check(
     load: bool,
     write_urdf: Option<&Path>,
 ) -> anyhow::Result<ExitCode> {
+    copre_tasks::check_distinct_inputs(files)?;
     if let Some(w) = write_urdf {
         let mut inputs: Vec<&Path> = files.iter().map(std::path::PathBuf::as_path).collect();
         inputs.extend(urdf);
@@ -199,11 +201,20 @@ fn export(file: &Path, csv: &Path, map: &Path) -> anyhow::Result<usize> {
     let labels = (!gt.contact_label.is_empty())
         .then(|| copre_detector::metrics::labels_at(&times, &gt.contact_label));
     let names = |p: &str| -> Vec<String> { (1..=n).map(|j| format!("{p}{j}")).collect() };
-    let groups = ["q", "dq", "tau", "q_cmd_", "dq_cmd_", "tau_ff_"];
+    use copre_robot::recording::CommandSource;
+    // A recording without commands exports none (the reader's zeros are not commands), and one
+    // without gains no `[gains]`.
+    let has_commands = rec.command_source != CommandSource::Absent;
+    let groups: &[&str] = if has_commands {
+        &["q", "dq", "tau", "q_cmd_", "dq_cmd_", "tau_ff_"]
+    } else {
+        &["q", "dq", "tau"]
+    };
     let mut header = vec!["time_s".to_owned()];
     for g in groups {
         header.extend(names(g));
     }
+    let signals: usize = groups.len();
     if labels.is_some() {
         header.push("in_contact".to_owned());
     }
@@ -219,7 +230,10 @@ fn export(file: &Path, csv: &Path, map: &Path) -> anyhow::Result<usize> {
             &c.q_rad,
             &c.qd_rad_s,
             &c.tau_ff_nm,
-        ] {
+        ]
+        .into_iter()
+        .take(signals)
+        {
             for x in v {
                 // Shortest text that reads back to the same f64.
                 write!(text, ",{x}")?;
@@ -254,15 +268,28 @@ fn export(file: &Path, csv: &Path, map: &Path) -> anyhow::Result<usize> {
         ("q_cmd", "q_cmd_"),
         ("qd_cmd", "dq_cmd_"),
         ("tau_ff", "tau_ff_"),
-    ] {
+    ]
+    .into_iter()
+    .take(signals)
+    {
         writeln!(m, "{key} = {}", list(g))?;
+    }
+    if !has_commands {
+        writeln!(
+            m,
+            "# The recording holds no commands; the import gives a state log (inspection only)."
+        )?;
     }
     if labels.is_some() {
         writeln!(m, "contact = \"in_contact\"")?;
     }
     // Gains go in the map when they are constant over the log (the importer takes constant
     // gains only).
-    if let Some(first) = rec.samples.first() {
+    if let Some(first) = rec
+        .samples
+        .first()
+        .filter(|_| rec.command_source == CommandSource::Recorded)
+    {
         let (kp, kd) = (&first.command.kp, &first.command.kd);
         let constant = rec
             .samples
@@ -283,8 +310,7 @@ fn export(file: &Path, csv: &Path, map: &Path) -> anyhow::Result<usize> {
             )?;
         }
     }
-    crate::report::write_atomically(csv, &text)?;
-    crate::report::write_atomically(map, &m)?;
+    crate::report::write_files_atomically(&[(csv, text.as_bytes()), (map, m.as_bytes())])?;
     Ok(rec.samples.len())
 }
 

@@ -208,9 +208,7 @@ fn record_cmd(
             "--jobs must be in 1..=64, got {jobs}"
         )));
     }
-    prepare_output_dir(out)
-        .map_err(crate::usage)
-        .with_context(|| format!("output folder {}", out.display()))?;
+    prepare_output_dir(out).map_err(crate::usage)?;
     let config = RecordConfig {
         robot,
         seed,

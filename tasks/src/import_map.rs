@@ -30,7 +30,10 @@ pub const RATE_HZ_RANGE: (f64, f64) = (0.1, 1e5);
 
 /// A column: its header name, or its zero-based index.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(untagged)]
+#[serde(
+    untagged,
+    expecting = "a column: its header name (a string) or its zero-based index (an integer 0 or more)"
+)]
 pub enum ColumnRef {
     /// A header name.
     Name(String),

@@ -40,6 +40,41 @@ pub fn check_output(
         .map_err(|m| usage(anyhow::anyhow!("{flag} {}: {m}", out.display())))
 }
 
+/// Refuses (a usage error, exit 2) two output flags that name the same file.
+///
+/// # Errors
+/// The usage error naming both flags.
+pub fn check_distinct_outputs(outputs: &[(&str, &std::path::Path)]) -> anyhow::Result<()> {
+    for (i, (fa, a)) in outputs.iter().enumerate() {
+        for (fb, b) in &outputs[i + 1..] {
+            if a == b || copre_robot::output::same_file(a, b) {
+                return Err(usage(anyhow::anyhow!(
+                    "{fa} and {fb} name the same file {}; give each output its own",
+                    a.display()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Refuses (a usage error, exit 2) a recording given twice, by the same or another path, or
+/// a byte-identical copy of another: each would be counted twice
+/// ([`copre_detector::dataset::resolve_inputs`]).
+///
+/// # Errors
+/// The usage error naming the file.
+pub fn check_distinct_inputs(files: &[std::path::PathBuf]) -> anyhow::Result<()> {
+    let plain: Vec<std::path::PathBuf> = files
+        .iter()
+        .filter(|f| f.is_file() && f.extension().is_none_or(|x| x != "json"))
+        .cloned()
+        .collect();
+    copre_detector::dataset::resolve_inputs(&plain)
+        .map(|_| ())
+        .map_err(usage)
+}
+
 /// A model folder's files, as inputs that no output may replace.
 pub fn model_files(dir: &std::path::Path) -> [std::path::PathBuf; 2] {
     [

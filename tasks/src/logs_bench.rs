@@ -266,6 +266,14 @@ fn read_logs(dir: &Path) -> anyhow::Result<(LogData, Vec<DataRow>)> {
                         e.path.display()
                     )));
                 }
+                if !gt.contact_label.iter().any(|(_, on)| *on) {
+                    return Err(usage(anyhow::anyhow!(
+                        "{}: role contact, but its /ground_truth/contact_label never marks a \
+                         contact; a contact-free log takes the role heldout_task (or check the \
+                         label column of the import)",
+                        e.path.display()
+                    )));
+                }
                 d.contact.push((run, gt.contact_label));
             }
             Role::Crossfit => {}

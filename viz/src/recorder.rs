@@ -40,12 +40,24 @@ pub struct CandidateMark {
 /// sent when the recorder is opened.
 pub struct EpisodeRecorder {
     rec: RecordingStream,
+    /// For a file: the temporary `.NAME.pPID.RANDOM.partial` the stream writes (removed if the
+    /// recorder is dropped unfinished, and by an interrupt handler through the guard), and the
+    /// destination [`EpisodeRecorder::finish`] renames it to.
+    file: Option<StagedFile>,
     /// `world/arm/<link>` of each moving body, base to tip.
     link_paths: Vec<String>,
     /// Objects whose shape was already logged.
     objects_seen: Vec<String>,
     ee_path: Vec<[f32; 3]>,
     contacts: Vec<([f32; 3], [f32; 3])>,
+}
+
+/// A recording file being written under a temporary name.
+#[derive(Debug)]
+struct StagedFile {
+    tmp: tempfile::TempPath,
+    dest: std::path::PathBuf,
+    _guard: copre_robot::staging::Staged,
 }
 
 fn arr(v: &Vector3) -> [f32; 3] {
@@ -101,13 +113,43 @@ impl EpisodeRecorder {
     /// # Errors
     /// [`Error::File`] when the file cannot be created; [`Error::Rerun`] otherwise.
     pub fn to_file(application_id: &'static str, path: &Path) -> Result<Self> {
+        let file_error = |message: String| Error::File {
+            path: path.to_owned(),
+            message,
+        };
+        copre_robot::output::check_output_file(path, &[]).map_err(file_error)?;
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let prefix = format!(".{name}.p{}.", std::process::id());
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(".partial");
+        #[cfg(unix)]
+        {
+            // Temporary files are private (0600) by default; a recording is an ordinary file.
+            use std::os::unix::fs::PermissionsExt;
+            builder.permissions(std::fs::Permissions::from_mode(0o644));
+        }
+        let tmp = builder
+            .tempfile_in(dir)
+            .map_err(|e| file_error(e.to_string()))?
+            .into_temp_path();
+        let guard = copre_robot::staging::Staged::new(&tmp);
         let rec = RecordingStreamBuilder::new(application_id)
-            .save(path)
-            .map_err(|e| Error::File {
-                path: path.to_owned(),
-                message: e.to_string(),
-            })?;
-        Self::from_stream(rec)
+            .save(&tmp)
+            .map_err(|e| file_error(e.to_string()))?;
+        let mut me = Self::from_stream(rec)?;
+        me.file = Some(StagedFile {
+            tmp,
+            dest: path.to_owned(),
+            _guard: guard,
+        });
+        Ok(me)
     }
 
     /// A recorder writing to memory, and the storage to read the messages back from.
@@ -143,6 +185,7 @@ impl EpisodeRecorder {
         )?;
         Ok(Self {
             rec,
+            file: None,
             link_paths: Vec::new(),
             objects_seen: Vec::new(),
             ee_path: Vec::new(),
@@ -422,11 +465,19 @@ impl EpisodeRecorder {
     ///
     /// # Errors
     /// [`Error::Rerun`] when the sink fails to flush.
-    pub fn finish(&self) -> Result<()> {
+    pub fn finish(&mut self) -> Result<()> {
+        let dest = self.file.as_ref().map(|f| f.dest.clone());
         self.rec.flush_blocking().map_err(|e| Error::File {
-            path: "<rerun sink>".into(),
+            path: dest.clone().unwrap_or_else(|| "<rerun sink>".into()),
             message: e.to_string(),
-        })
+        })?;
+        if let Some(f) = self.file.take() {
+            f.tmp.persist(&f.dest).map_err(|e| Error::File {
+                path: f.dest.clone(),
+                message: format!("renaming the finished recording into place: {}", e.error),
+            })?;
+        }
+        Ok(())
     }
 }
 

@@ -99,8 +99,8 @@ impl RecordingWriter {
     ///
     /// # Errors
     /// [`Error::Recording`] if `meta` is invalid (no joints, repeated names, a non-positive
-    /// period, a reserved `extra` key) or `path` is a folder; [`Error::Io`] naming the folder
-    /// if the temporary file cannot be created there (missing or unwritable).
+    /// period, a reserved `extra` key), `path` is a folder, or its folder is missing or takes no
+    /// files; [`Error::Io`] naming the folder if the temporary file cannot be created there.
     pub fn create(path: &Path, meta: &RecordingMeta, urdf_text: Option<&str>) -> Result<Self> {
         meta.validate().map_err(|m| recording_error(path, m))?;
         let mut w = Self::open(path, meta.joint_names.clone(), "ros2")?;

@@ -292,10 +292,12 @@ fn writing_is_atomic() {
 
     // A missing folder, or a "folder" that is a file, gives an error naming it.
     let missing = dir.path().join("no_such_dir");
-    let e = RecordingWriter::create(&missing.join("x.mcap"), &meta(), None).unwrap_err();
+    let e = RecordingWriter::create(&missing.join("x.mcap"), &meta(), None)
+        .unwrap_err()
+        .to_string();
     assert!(
-        matches!(e, Error::Io { ref path, .. } if *path == missing),
-        "{e:?}"
+        e.contains(&format!("the folder {} does not exist", missing.display())),
+        "{e}"
     );
     let file_as_dir = dir.path().join("atomic.mcap").join("x.mcap");
     let e = RecordingWriter::create(&file_as_dir, &meta(), None)

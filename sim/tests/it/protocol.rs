@@ -129,21 +129,37 @@ fn quick_protocol_is_complete_and_deterministic() {
 }
 
 /// A run that fails part-way leaves no manifest, so a folder whose recording broke never looks
-/// complete; an old manifest is removed before recording starts.
+/// complete; an earlier recording's manifest and files are removed before recording starts; a
+/// folder holding anything a recording does not write is refused untouched.
 #[test]
 fn a_failed_recording_leaves_no_manifest() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join(MANIFEST_FILE), "{}").unwrap();
-    // A folder where a recording should go makes that run fail.
     let runs = plan(RobotKind::G1, Profile::Quick, 5);
-    std::fs::create_dir(dir.path().join(&runs[2].file)).unwrap();
-    let r = record(&config(RobotKind::G1, 5, 1), dir.path(), &|_| {});
+    // An earlier recording in the folder (of the ARX: its files must not survive).
+    record(&config(RobotKind::Arx, 5, 1), dir.path(), &|_| {}).unwrap();
+    let arx_files = files_in(dir.path());
+    // A folder appears where a later recording should go once the first file is written
+    // (one job: runs in order), so that run fails part-way.
+    let blocked = dir.path().join(&runs[2].file);
+    let r = record(&config(RobotKind::G1, 5, 1), dir.path(), &|_| {
+        let _ = std::fs::create_dir(&blocked);
+    });
     assert!(r.is_err());
     assert!(!dir.path().join(MANIFEST_FILE).exists());
-    // No temporary files are left behind either.
+    // No temporary files are left behind either, and none of the earlier recording's.
     for name in files_in(dir.path()) {
         assert!(name.ends_with(".mcap"), "{name}");
+        assert!(
+            !arx_files.contains(&name) || runs.iter().any(|r| r.file == name),
+            "{name} is left from the earlier recording"
+        );
     }
+    // A folder holding a file no recording writes is refused, and left as it was.
+    let other = tempfile::tempdir().unwrap();
+    std::fs::write(other.path().join("notes.txt"), "mine").unwrap();
+    let e = record(&config(RobotKind::G1, 5, 1), other.path(), &|_| {}).unwrap_err();
+    assert!(e.to_string().contains("notes.txt"), "{e}");
+    assert_eq!(files_in(other.path()), vec!["notes.txt".to_string()]);
 }
 
 /// The G1's quick protocol has three cross-fitting folds, each holding out its own runs.

@@ -124,12 +124,14 @@ impl TaskArgs {
             .map(|m| m.split_once('=').map_or(m.as_str(), |(_, d)| d))
             .flat_map(|d| crate::model_files(std::path::Path::new(d)))
             .collect();
-        let mut inputs: Vec<&std::path::Path> = model_files.iter().map(PathBuf::as_path).collect();
-        for (flag, out) in [("--rrd", &self.rrd), ("--mcap", &self.mcap)] {
-            if let Some(out) = out {
-                crate::check_output(flag, out, &inputs)?;
-                inputs.push(out);
-            }
+        let inputs: Vec<&std::path::Path> = model_files.iter().map(PathBuf::as_path).collect();
+        let outputs: Vec<(&str, &std::path::Path)> = [("--rrd", &self.rrd), ("--mcap", &self.mcap)]
+            .into_iter()
+            .filter_map(|(flag, out)| out.as_deref().map(|o| (flag, o)))
+            .collect();
+        crate::check_distinct_outputs(&outputs)?;
+        for (flag, out) in &outputs {
+            crate::check_output(flag, out, &inputs)?;
         }
         if self.arm == ArmChoice::Arx && self.trials.is_some() {
             return Err(usage(anyhow::anyhow!(

@@ -28,6 +28,32 @@ pub fn write_atomically(path: &Path, text: &str) -> anyhow::Result<()> {
 /// # Errors
 /// I/O errors naming the file.
 pub fn write_bytes_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    write_files_atomically(&[(path, bytes)])
+}
+
+/// Writes every `(path, bytes)` atomically and together: each to a temporary sibling first,
+/// and only when all are written are they renamed into place, so a failure leaves every
+/// earlier file as it was (a CSV is never left without its map).
+///
+/// # Errors
+/// I/O errors naming the file.
+pub fn write_files_atomically(files: &[(&Path, &[u8])]) -> anyhow::Result<()> {
+    let mut staged = Vec::with_capacity(files.len());
+    for &(path, bytes) in files {
+        staged.push(stage_file(path, bytes)?);
+    }
+    for ((tmp, _guard), &(path, _)) in staged.into_iter().zip(files) {
+        tmp.persist(path)
+            .with_context(|| format!("renaming to {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// `bytes` in a temporary file beside `path`, registered for removal on an interrupt.
+fn stage_file(
+    path: &Path,
+    bytes: &[u8],
+) -> anyhow::Result<(tempfile::NamedTempFile, copre_robot::staging::Staged)> {
     use std::io::Write as _;
     copre_robot::output::check_output_file(path, &[])
         .map_err(|m| crate::usage(anyhow::anyhow!("{}: {m}", path.display())))?;
@@ -44,7 +70,7 @@ pub fn write_bytes_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
         .suffix(".partial")
         .tempfile_in(dir)
         .with_context(|| format!("writing {}", path.display()))?;
-    let _staged = copre_robot::staging::Staged::new(tmp.path());
+    let staged = copre_robot::staging::Staged::new(tmp.path());
     tmp.write_all(bytes)
         .with_context(|| format!("writing {}", path.display()))?;
     #[cfg(unix)]
@@ -55,9 +81,7 @@ pub fn write_bytes_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
             .as_file()
             .set_permissions(std::fs::Permissions::from_mode(0o644));
     }
-    tmp.persist(path)
-        .with_context(|| format!("renaming to {}", path.display()))?;
-    Ok(())
+    Ok((tmp, staged))
 }
 
 /// Draws the figures into `out/plots/` (`detection_rate.png`, and per method `METHOD.png`

@@ -162,6 +162,7 @@ mod detect_cli;
 mod fuzz_cli;
 mod fuzz_import;
 mod hostile_input;
+mod hostile_outputs;
 mod import_csv;
 mod log_check;
 mod log_info;

@@ -133,6 +133,24 @@ fn a_short_episode_has_every_entity_and_both_timelines() {
 }
 
 #[test]
+fn an_unfinished_rrd_leaves_the_old_file_and_no_partial() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("episode.rrd");
+    std::fs::write(&file, "old").unwrap();
+    {
+        let rec = EpisodeRecorder::to_file("copre_viz_test", &file).unwrap();
+        rec.log_info("started").unwrap();
+        // Dropped without finish (an error, an interrupt).
+    }
+    assert_eq!(std::fs::read(&file).unwrap(), b"old");
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+}
+
+#[test]
 fn a_written_rrd_opens_with_the_rerun_cli_when_available() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("episode.rrd");
