@@ -758,7 +758,18 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
     let mut lines: Vec<(f64, String)> = Vec::new();
     // A run of faulty samples prints one line: its span and the first sample's fault.
     let mut fault_run: Option<(f64, copre_detector::FaultKind)> = None;
+    // Where a reading was already frozen or stuck when its fault was flagged (the gate needs a
+    // quarter to half a second to tell a frozen reading): a contact confirmed in such a span is
+    // the frozen reading's, not a contact.
+    let mut stale_spans: Vec<(f64, f64)> = Vec::new();
     for o in &outs {
+        if let Decision::Fault(
+            copre_detector::FaultKind::Frozen { secs, .. }
+            | copre_detector::FaultKind::StuckJoint { secs, .. },
+        ) = o.decision
+        {
+            stale_spans.push((o.t_secs - secs, o.t_secs));
+        }
         match (o.decision, fault_run) {
             (Decision::Fault(kind), None) => {
                 faults += 1;
@@ -808,7 +819,23 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
             format!("fault {start:.3} s – {last_t:.3} s: {kind}; no contact is scored meanwhile"),
         ));
     }
-    let events = merge_events(&stretches, a.merge_secs);
+    let (events, retracted): (Vec<Event>, Vec<Event>) = merge_events(&stretches, a.merge_secs)
+        .into_iter()
+        .partition(|e| {
+            !stale_spans
+                .iter()
+                .any(|&(a, b)| e.start_secs >= a && e.start_secs <= b)
+        });
+    for e in &retracted {
+        lines.push((
+            e.start_secs,
+            format!(
+                "retracted {:.3} s – {:.3} s: confirmed while a reading was already frozen (a \
+                 fault flagged just after); not counted as a contact",
+                e.start_secs, e.end_secs
+            ),
+        ));
+    }
     for e in &events {
         let f = e.force_n;
         let link = likely_link_at(&artifact, &chain, &run.samples, e.start_secs)

@@ -121,8 +121,13 @@ fn a_frozen_signal_is_a_fault_within_half_a_second_not_a_contact() {
         data.to_str().unwrap(),
     ]);
     let rec = read_recording(&data.join("heldout_task_task_v040_r0.mcap")).unwrap();
-    for frozen_tau_only in [false, true] {
-        let out_path = dir.path().join(format!("frozen_{frozen_tau_only}.mcap"));
+    // The third: the torque frozen at a reading 1.5 N·m off on joint 2 (a driver that stopped
+    // after a glitch), which the detector confirms before the gate can tell a frozen reading:
+    // the event is retracted, not counted.
+    for (frozen_tau_only, offset_nm) in [(false, 0.0), (true, 0.0), (true, 1.5)] {
+        let out_path = dir
+            .path()
+            .join(format!("frozen_{frozen_tau_only}_{offset_nm}.mcap"));
         let mut w =
             RecordingWriter::create(&out_path, &rec.meta, rec.urdf_text.as_deref()).unwrap();
         // Freeze from the push's start (2.3 s), while the commands move, for 1.9 s.
@@ -134,6 +139,8 @@ fn a_frozen_signal_is_a_fault_within_half_a_second_not_a_contact() {
             .unwrap()
             .state
             .clone();
+        let mut held = held;
+        held.tau_nm[1] += offset_nm;
         let mut last_cmd = None;
         for s in &rec.samples {
             let mut state = s.state.clone();
@@ -168,5 +175,8 @@ fn a_frozen_signal_is_a_fault_within_half_a_second_not_a_contact() {
             "fault at {start} s:\n{out}"
         );
         assert!(fault.contains("has not changed"), "{out}");
+        if offset_nm > 0.0 {
+            assert!(out.contains("retracted "), "{out}");
+        }
     }
 }
