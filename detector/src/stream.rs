@@ -515,7 +515,9 @@ impl Gate {
                 Some(last) if t - last <= 0.0 => {
                     return Err(FaultKind::Stale { dt_secs: t - last });
                 }
-                Some(last) if t - last > self.max_gap_secs => Err(FaultKind::Gap {
+                // A gap of exactly the bound (stamps in ns, the bound a multiple of the
+                // period) is allowed: only what exceeds it by more than rounding is a gap.
+                Some(last) if t - last > self.max_gap_secs + 1e-6 => Err(FaultKind::Gap {
                     dt_secs: t - last,
                     max_secs: self.max_gap_secs,
                 }),

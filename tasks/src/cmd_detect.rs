@@ -344,8 +344,23 @@ pub(crate) fn chain_from_urdf(
         ),
         (b, t, _) => (b, t),
     };
-    Chain::from_urdf_str_with(urdf, origin, base, tip, options)
-        .map_err(|e| usage(copre_tasks::cli::nonphysical_hint(e.into())))
+    Chain::from_urdf_str_with(urdf, origin, base, tip, options).map_err(|e| {
+        // A base or tip the URDF lacks: say which URDF, and why those links were asked for.
+        if let copre_robot::Error::LinkNotFound { .. } = e {
+            let why = match robot {
+                "g1_right_arm" => " (the G1 right arm's, from the recording's robot name)",
+                r if r.starts_with("arx") => " (the ARX L5's, from the recording's robot name)",
+                _ => "",
+            };
+            return usage(anyhow::anyhow!(
+                "URDF {origin}: {e}; the chain's base and tip were {} and {}{why}: give the \
+                 arm's own URDF, or name its links with --base and --tip",
+                base.unwrap_or("its root"),
+                tip.unwrap_or("its leaf")
+            ));
+        }
+        usage(copre_tasks::cli::nonphysical_hint(e.into()))
+    })
 }
 
 /// The check of the training logs' torques against the model before `copre train` trains

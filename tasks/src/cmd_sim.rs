@@ -192,6 +192,32 @@ fn default_jobs() -> usize {
         .min(8)
 }
 
+/// A realism value out of range, in the words of the flag that set it.
+fn realism_flag_error(e: copre_sim::Error, r: &copre_sim::realism::Realism) -> anyhow::Error {
+    let copre_sim::Error::InvalidParameter {
+        name,
+        value,
+        expected,
+    } = e
+    else {
+        return e.into();
+    };
+    let (flag, expected) = match name {
+        "noise_scale" => ("--noise-scale", expected.to_owned()),
+        "load_friction" => ("--load-friction", expected.to_owned()),
+        "broad.max_speed_m_s" => (
+            "--broad-max-speed",
+            format!(
+                "a speed from the broad motion's slowest, {} m/s, to 0.5 m/s",
+                r.broad.min_speed_m_s
+            ),
+        ),
+        "broad.max_rotation_rad_s" => ("--broad-max-rotation", expected.to_owned()),
+        _ => return e.into(),
+    };
+    anyhow::anyhow!("{flag} {value}: expected {expected}")
+}
+
 fn record_cmd(
     robot: RobotKind,
     out: &Path,
@@ -201,7 +227,9 @@ fn record_cmd(
     runs_seed: u64,
     realism: copre_sim::realism::Realism,
 ) -> anyhow::Result<ExitCode> {
-    realism.validate().map_err(crate::usage)?;
+    realism
+        .validate()
+        .map_err(|e| crate::usage(realism_flag_error(e, &realism)))?;
     let jobs = jobs.unwrap_or_else(default_jobs);
     if !(1..=64).contains(&jobs) {
         return Err(crate::usage(anyhow::anyhow!(

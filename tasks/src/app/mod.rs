@@ -94,6 +94,10 @@ pub struct TaskArgs {
     pub max_attempts: usize,
 }
 
+/// The most scenes `--trials` runs per detector: far more than a table needs (200 give a
+/// ±3 % interval), and already hours of simulation.
+pub const MAX_TRIALS: usize = 100_000;
+
 impl TaskArgs {
     /// Checks the flags both tasks share and loads the detectors' models.
     ///
@@ -104,8 +108,28 @@ impl TaskArgs {
         if self.max_attempts == 0 {
             return Err(usage(anyhow::anyhow!("--max-attempts must be at least 1")));
         }
-        if self.trials == Some(0) {
-            return Err(usage(anyhow::anyhow!("--trials must be at least 1")));
+        if let Some(n) = self.trials {
+            if !(1..=MAX_TRIALS).contains(&n) {
+                return Err(usage(anyhow::anyhow!(
+                    "--trials {n}: expected 1 to {MAX_TRIALS} scenes per detector"
+                )));
+            }
+            if self.seed.checked_add(n as u64 - 1).is_none() {
+                return Err(usage(anyhow::anyhow!(
+                    "--seed {} with --trials {n}: the seeds would run past {}; give a smaller \
+                     first seed",
+                    self.seed,
+                    u64::MAX
+                )));
+            }
+        }
+        for (i, d) in self.detector.iter().enumerate() {
+            if self.detector[..i].contains(d) {
+                return Err(usage(anyhow::anyhow!(
+                    "--detector names {} twice; give each detector once",
+                    d.name()
+                )));
+            }
         }
         if self.trials.is_some() && (self.rrd.is_some() || self.mcap.is_some()) {
             return Err(usage(anyhow::anyhow!(

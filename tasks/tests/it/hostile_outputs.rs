@@ -257,3 +257,55 @@ fn a_threshold_no_contact_can_reach_is_refused_in_exponent_form() {
         &["calibration.gamma", "1e308", "at most 1e6"],
     );
 }
+
+#[test]
+fn trials_flags_and_realism_flags_are_checked_in_their_own_words() {
+    for (args, want) in [
+        (
+            &["place", "--scene", "cup", "--trials", "4000000000"][..],
+            "expected 1 to 100000",
+        ),
+        (
+            &["place", "--detector", "copre,copre", "--trials", "1"][..],
+            "names copre twice",
+        ),
+        (
+            &["place", "--seed", "18446744073709551615", "--trials", "2"][..],
+            "would run past",
+        ),
+    ] {
+        let out = super::tasks(args);
+        let stderr = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "tasks {args:?}: {stderr}");
+        assert!(stderr.contains(want), "tasks {args:?}: {stderr}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("rec");
+    refused(
+        &[
+            "sim",
+            "record",
+            "--robot",
+            "arx",
+            "--out",
+            s(&out),
+            "--noise-scale",
+            "NaN",
+        ],
+        &["--noise-scale NaN"],
+    );
+    refused(
+        &[
+            "sim",
+            "record",
+            "--robot",
+            "arx",
+            "--out",
+            s(&out),
+            "--broad-max-speed",
+            "0.001",
+        ],
+        &["--broad-max-speed 0.001", "0.03 m/s"],
+    );
+    assert!(!out.exists(), "a refused recording made its folder");
+}
