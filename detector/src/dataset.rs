@@ -123,6 +123,14 @@ impl Manifest {
             path: path.to_path_buf(),
             message: format!("not a data manifest: {e}"),
         };
+        if !text.trim_start().starts_with('{') {
+            return Err(Error::Data {
+                path: path.to_path_buf(),
+                message: "not a data manifest: expected a JSON object, `{\"files\": [{\"path\": \
+                          …, \"role\": …}, …]}`"
+                    .to_owned(),
+            });
+        }
         let is_sim = serde_json::from_str::<FormatProbe>(&text)
             .is_ok_and(|p| p.format.as_deref() == Some(SIM_PROTOCOL_FORMAT));
         let mut m = if is_sim {

@@ -17,8 +17,9 @@ pub enum Error {
     /// A file is larger than copre reads (files are read whole into memory).
     #[error(
         "{}: the {what} is larger than {limit} bytes, the most copre reads; is this the right \
-         file? (a recording can be split by time)",
-        path.display()
+         file?{}",
+        path.display(),
+        if *what == "recording" { " (a recording can be split by time)" } else { "" }
     )]
     TooLarge {
         /// The file.

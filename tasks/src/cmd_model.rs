@@ -63,6 +63,7 @@ fn check(
         let named = matches!(
             e,
             copre_robot::Error::Io { .. }
+                | copre_robot::Error::TooLarge { .. }
                 | copre_robot::Error::Urdf { .. }
                 | copre_robot::Error::Nonphysical { .. }
         );
