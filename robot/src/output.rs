@@ -72,6 +72,37 @@ pub fn check_output_file(out: &Path, inputs: &[&Path]) -> Result<(), String> {
     check_folder_writable(out)
 }
 
+/// The folder a file at `path` goes in (`.` for a bare name).
+pub fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// A temporary file beside `path`, named `.NAME.pPID.RANDOM.partial` (the writer's process in
+/// the name, so that a later writer can tell an orphan), readable as an ordinary file (0644);
+/// the caller renames it into place when it is complete.
+///
+/// # Errors
+/// The I/O error of creating it (the folder is [`folder_of`]`(path)`).
+pub fn temp_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let prefix = format!(".{name}.p{}.", std::process::id());
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).suffix(".partial");
+    #[cfg(unix)]
+    {
+        // Temporary files are private (0600) by default; an output is an ordinary file.
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    builder.tempfile_in(folder_of(path))
+}
+
 /// Checks that the folder `out` would be written in exists, is a folder and takes new files
 /// (probed with a temporary file, removed at once), so that a command refuses an output it
 /// cannot write before it does its work.
@@ -79,10 +110,7 @@ pub fn check_output_file(out: &Path, inputs: &[&Path]) -> Result<(), String> {
 /// # Errors
 /// What is wrong, in words.
 pub fn check_folder_writable(out: &Path) -> Result<(), String> {
-    let folder = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
+    let folder = folder_of(out);
     match std::fs::metadata(folder) {
         Err(_) => {
             return Err(format!(

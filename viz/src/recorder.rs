@@ -118,25 +118,7 @@ impl EpisodeRecorder {
             message,
         };
         copre_robot::output::check_output_file(path, &[]).map_err(file_error)?;
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let prefix = format!(".{name}.p{}.", std::process::id());
-        let mut builder = tempfile::Builder::new();
-        builder.prefix(&prefix).suffix(".partial");
-        #[cfg(unix)]
-        {
-            // Temporary files are private (0600) by default; a recording is an ordinary file.
-            use std::os::unix::fs::PermissionsExt;
-            builder.permissions(std::fs::Permissions::from_mode(0o644));
-        }
-        let tmp = builder
-            .tempfile_in(dir)
+        let tmp = copre_robot::output::temp_beside(path)
             .map_err(|e| file_error(e.to_string()))?
             .into_temp_path();
         let guard = copre_robot::staging::Staged::new(&tmp);

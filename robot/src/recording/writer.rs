@@ -238,27 +238,10 @@ impl RecordingWriter {
             ));
         }
         crate::output::check_output_file(path, &[]).map_err(|m| recording_error(path, m))?;
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        let dir = crate::output::folder_of(path).to_path_buf();
         remove_stale_partials(&dir);
-        let prefix = format!(".{name}.p{}.", std::process::id());
-        let mut builder = tempfile::Builder::new();
-        builder.prefix(&prefix).suffix(".partial");
-        #[cfg(unix)]
-        {
-            // Temporary files are private (0600) by default; a recording is an ordinary file.
-            use std::os::unix::fs::PermissionsExt;
-            builder.permissions(std::fs::Permissions::from_mode(0o644));
-        }
-        let tmp = builder
-            .tempfile_in(&dir)
-            .map_err(|source| Error::Io { path: dir, source })?;
+        let tmp =
+            crate::output::temp_beside(path).map_err(|source| Error::Io { path: dir, source })?;
         let staged = crate::staging::Staged::new(tmp.path());
         let options = mcap::WriteOptions::new()
             .profile(profile)

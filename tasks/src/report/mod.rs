@@ -57,30 +57,11 @@ fn stage_file(
     use std::io::Write as _;
     copre_robot::output::check_output_file(path, &[])
         .map_err(|m| crate::usage(anyhow::anyhow!("{}: {m}", path.display())))?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let mut tmp = tempfile::Builder::new()
-        .prefix(&format!(".{name}."))
-        .suffix(".partial")
-        .tempfile_in(dir)
+    let mut tmp = copre_robot::output::temp_beside(path)
         .with_context(|| format!("writing {}", path.display()))?;
     let staged = copre_robot::staging::Staged::new(tmp.path());
     tmp.write_all(bytes)
         .with_context(|| format!("writing {}", path.display()))?;
-    #[cfg(unix)]
-    {
-        // Temporary files are private (0600); a report or CSV is an ordinary file.
-        use std::os::unix::fs::PermissionsExt;
-        let _ = tmp
-            .as_file()
-            .set_permissions(std::fs::Permissions::from_mode(0o644));
-    }
     Ok((tmp, staged))
 }
 

@@ -13,27 +13,7 @@ use copre_robot::recording::{RecordingMeta, RecordingWriter};
 use copre_robot::{JointCommand, JointState, models};
 use serde_json::json;
 
-use super::{copre, text};
-
-/// Runs `copre ARGS`, asserts exit code 2 and that stderr holds every one of `want`.
-fn refused(args: &[&str], want: &[&str]) {
-    let out = copre(args);
-    let stderr = text(&out.stderr);
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "copre {args:?}\nstdout: {}\nstderr: {stderr}",
-        text(&out.stdout)
-    );
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    for w in want {
-        assert!(stderr.contains(w), "{w:?} missing in: {stderr}");
-    }
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use super::{copre, refused, s, text};
 
 /// The shipped ARX model (calibrated).
 fn arx_model() -> PathBuf {

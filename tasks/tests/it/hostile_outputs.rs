@@ -8,30 +8,10 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{copre, text};
+use super::{copre, refused, s, text};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-/// Runs `copre ARGS`, asserts exit code 2 and that stderr holds every one of `want`.
-fn refused(args: &[&str], want: &[&str]) {
-    let out = copre(args);
-    let stderr = text(&out.stderr);
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "copre {args:?}\nstdout: {}\nstderr: {stderr}",
-        text(&out.stdout)
-    );
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    for w in want {
-        assert!(stderr.contains(w), "{w:?} missing in: {stderr}");
-    }
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 /// A copy of the example map with `edit` applied, in `dir`.
@@ -42,24 +22,33 @@ fn map_with(dir: &Path, name: &str, edit: impl Fn(&str) -> String) -> PathBuf {
     p
 }
 
+/// The `copre import csv` arguments of `csv` with `map` into `out`, on the ARX's URDF.
+fn import_args<'a>(map: &'a Path, csv: &'a Path, out: &'a Path, urdf: &'a Path) -> Vec<&'a str> {
+    vec![
+        "import",
+        "csv",
+        "--map",
+        s(map),
+        "--urdf",
+        s(urdf),
+        s(csv),
+        "--out",
+        s(out),
+    ]
+}
+
+/// Imports `csv` with `map` into `out`, which must succeed.
+fn import_ok(map: &Path, csv: &Path, out: &Path) {
+    let urdf = root().join("robot/models/arx_l5.urdf");
+    let o = copre(&import_args(map, csv, out, &urdf));
+    assert!(o.status.success(), "{}", text(&o.stderr));
+}
+
 /// `copre import csv` of `csv` with `map` into `dir/out.mcap`, expected refused with `want`.
 fn import_refused(dir: &Path, map: &Path, csv: &Path, want: &[&str]) {
     let urdf = root().join("robot/models/arx_l5.urdf");
     let out = dir.join("out.mcap");
-    refused(
-        &[
-            "import",
-            "csv",
-            "--map",
-            s(map),
-            "--urdf",
-            s(&urdf),
-            s(csv),
-            "--out",
-            s(&out),
-        ],
-        want,
-    );
+    refused(&import_args(map, csv, &out, &urdf), want);
     assert!(!out.exists());
 }
 
@@ -78,49 +67,23 @@ fn outputs_are_checked_before_the_work_and_written_together() {
     let rec = root().join("examples/import/arm_log.csv");
     // A recording to export: the example log imported.
     let mcap = d.join("log.mcap");
-    let urdf = root().join("robot/models/arx_l5.urdf");
-    let map = root().join("examples/import/arm_map.toml");
-    let out = copre(&[
-        "import",
-        "csv",
-        "--map",
-        s(&map),
-        "--urdf",
-        s(&urdf),
-        s(&rec),
-        "--out",
-        s(&mcap),
-    ]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
+    import_ok(&root().join("examples/import/arm_map.toml"), &rec, &mcap);
     // The map's folder does not exist: refused before the CSV is written.
     let csv = d.join("x.csv");
     let nodir = d.join("nodir/x.toml");
-    refused(
-        &[
-            "log",
-            "export",
-            s(&mcap),
-            "--out",
-            s(&csv),
-            "--map",
-            s(&nodir),
-        ],
-        &["--map", "does not exist"],
-    );
+    let export = |map: &Path| -> Vec<String> {
+        ["log", "export", s(&mcap), "--out", s(&csv), "--map", s(map)]
+            .map(str::to_owned)
+            .to_vec()
+    };
+    let refused_export = |map: &Path, want: &[&str]| {
+        let args = export(map);
+        refused(&args.iter().map(String::as_str).collect::<Vec<_>>(), want);
+    };
+    refused_export(&nodir, &["--map", "does not exist"]);
     assert!(!csv.exists(), "the CSV was written without its map");
     // Two outputs naming one file are two outputs, not an input.
-    refused(
-        &[
-            "log",
-            "export",
-            s(&mcap),
-            "--out",
-            s(&csv),
-            "--map",
-            s(&csv),
-        ],
-        &["--out and --map name the same file"],
-    );
+    refused_export(&csv, &["--out and --map name the same file"]);
     // A folder given as an output file.
     let folder = format!("{}/", d.join("newdir").display());
     refused(
@@ -159,21 +122,8 @@ fn a_recording_without_commands_exports_none() {
             .collect::<Vec<_>>()
             .join("\n")
     });
-    let urdf = root().join("robot/models/arx_l5.urdf");
-    let rec = root().join("examples/import/arm_log.csv");
     let mcap = d.join("states.mcap");
-    let out = copre(&[
-        "import",
-        "csv",
-        "--map",
-        s(&map),
-        "--urdf",
-        s(&urdf),
-        s(&rec),
-        "--out",
-        s(&mcap),
-    ]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
+    import_ok(&map, &root().join("examples/import/arm_log.csv"), &mcap);
     let csv = d.join("states.csv");
     let out = copre(&["log", "export", s(&mcap), "--out", s(&csv)]);
     assert!(out.status.success(), "{}", text(&out.stderr));
@@ -281,31 +231,25 @@ fn trials_flags_and_realism_flags_are_checked_in_their_own_words() {
     }
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("rec");
-    refused(
-        &[
-            "sim",
-            "record",
-            "--robot",
-            "arx",
-            "--out",
-            s(&out),
-            "--noise-scale",
-            "NaN",
-        ],
-        &["--noise-scale NaN"],
-    );
-    refused(
-        &[
-            "sim",
-            "record",
-            "--robot",
-            "arx",
-            "--out",
-            s(&out),
+    for (flag, value, want) in [
+        ("--noise-scale", "NaN", &["--noise-scale NaN"][..]),
+        (
             "--broad-max-speed",
             "0.001",
-        ],
-        &["--broad-max-speed 0.001", "0.03 m/s"],
-    );
+            &["--broad-max-speed 0.001", "0.03 m/s"][..],
+        ),
+    ] {
+        let args = [
+            "sim",
+            "record",
+            "--robot",
+            "arx",
+            "--out",
+            s(&out),
+            flag,
+            value,
+        ];
+        refused(&args, want);
+    }
     assert!(!out.exists(), "a refused recording made its folder");
 }

@@ -30,6 +30,28 @@ fn text(out: &[u8]) -> String {
     String::from_utf8_lossy(out).into_owned()
 }
 
+/// Runs `copre ARGS`, asserts exit code 2 (a usage error), no panic, and that stderr holds
+/// every one of `want`.
+fn refused(args: &[&str], want: &[&str]) {
+    let out = copre(args);
+    let stderr = text(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "copre {args:?}\nstdout: {}\nstderr: {stderr}",
+        text(&out.stdout)
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    for w in want {
+        assert!(stderr.contains(w), "{w:?} missing in: {stderr}");
+    }
+}
+
+/// A path as the `&str` a command line takes.
+fn s(p: &Path) -> &str {
+    p.to_str().expect("a UTF-8 path")
+}
+
 /// Runs `copre ARGS` and returns its stdout and stderr together, failing the test with both when
 /// it fails.
 fn copre_ok(args: &[&str]) -> String {
