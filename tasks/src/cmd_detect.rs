@@ -645,6 +645,12 @@ pub(crate) fn parse_rule(text: &str) -> anyhow::Result<CalibrationRule> {
 pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
     let rule = parse_rule(&a.rule)?;
     let mut artifact = ModelArtifact::load(&a.model).map_err(usage)?;
+    // The threshold is written into the model's config.json: refuse a folder that takes no
+    // files before the calibration runs are read.
+    copre_robot::output::check_folder_writable(
+        &a.model.join(copre_detector::artifact::CONFIG_FILE),
+    )
+    .map_err(|m| usage(anyhow::anyhow!("--model {}: {m}", a.model.display())))?;
     let chain = artifact.chain().map_err(usage)?;
     let files = resolve_inputs(&a.data).map_err(usage)?;
     // From manifests, the calibration role; recordings no manifest names, all of them.

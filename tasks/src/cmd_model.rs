@@ -85,7 +85,21 @@ fn check(
             urdf.display()
         )));
     }
-    Ok(report(urdf, &chain, &q))
+    let mut text = report(urdf, &chain, &q);
+    for (j, (v, lim)) in q.iter().zip(&chain.limits().joints).enumerate() {
+        if !(lim.lower_rad..=lim.upper_rad).contains(v) {
+            let _ = writeln!(
+                text,
+                "note: --q gives joint {} ({}) {v} rad, outside its limits [{}, {}] rad; the \
+                 pose above is one the arm cannot reach",
+                j + 1,
+                lim.name,
+                lim.lower_rad,
+                lim.upper_rad
+            );
+        }
+    }
+    Ok(text)
 }
 
 fn report(urdf: &Path, chain: &Chain, q: &[f64]) -> String {

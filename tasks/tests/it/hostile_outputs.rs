@@ -253,3 +253,17 @@ fn trials_flags_and_realism_flags_are_checked_in_their_own_words() {
     }
     assert!(!out.exists(), "a refused recording made its folder");
 }
+
+#[test]
+fn a_pose_outside_the_limits_is_noted_by_model_check() {
+    let urdf = root().join("robot/models/arx_l5.urdf");
+    let out = copre(&["model", "check", s(&urdf), "--q", "100,0,0,0,0,0"]);
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        stdout.contains("joint 1 (joint1) 100 rad, outside its limits"),
+        "{stdout}"
+    );
+    let out = copre(&["model", "check", s(&urdf), "--q", "0,1,1,0,0,0"]);
+    assert!(!text(&out.stdout).contains("outside its limits"));
+}
