@@ -676,5 +676,43 @@ fn write_recording(
         },
         out.display()
     );
+    for note in positions_beyond_limits(chain, rows) {
+        eprintln!("note: {note}");
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A note per joint whose imported positions reach more than
+/// [`copre_detector::stream::POSITION_MARGIN_RAD`] beyond the URDF's limits (the detector would
+/// flag every such sample as a fault): most often a unit (degrees read as radians) or an
+/// offset the map lacks.
+fn positions_beyond_limits(chain: &Chain, rows: &[Row]) -> Vec<String> {
+    let margin = copre_detector::stream::POSITION_MARGIN_RAD;
+    let mut notes = Vec::new();
+    for (j, lim) in chain.limits().joints.iter().enumerate() {
+        let (lo, hi) = rows
+            .iter()
+            .filter_map(|r| r.state.q_rad.get(j))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &q| {
+                (lo.min(q), hi.max(q))
+            });
+        let bounded = [lo, hi, lim.lower_rad, lim.upper_rad]
+            .iter()
+            .all(|x| x.is_finite());
+        if !bounded {
+            continue;
+        }
+        if lo < lim.lower_rad - margin || hi > lim.upper_rad + margin {
+            notes.push(format!(
+                "joint {} ({}) reads {lo:.3} to {hi:.3} rad, beyond its limits [{}, {}] rad by \
+                 more than {margin} rad: the detector flags such samples as faults; is \
+                 `units.position` right (deg?), or does the joint need an offset in the map?",
+                j + 1,
+                lim.name,
+                lim.lower_rad,
+                lim.upper_rad
+            ));
+        }
+    }
+    notes
 }

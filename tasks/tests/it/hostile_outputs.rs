@@ -267,3 +267,25 @@ fn a_pose_outside_the_limits_is_noted_by_model_check() {
     let out = copre(&["model", "check", s(&urdf), "--q", "0,1,1,0,0,0"]);
     assert!(!text(&out.stdout).contains("outside its limits"));
 }
+
+#[test]
+fn degrees_imported_as_radians_are_noted_at_import() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let csv = root().join("examples/import/arm_log.csv");
+    let urdf = root().join("robot/models/arx_l5.urdf");
+    let rad = map_with(d, "rad.toml", |t| {
+        t.replace("position = \"deg\"", "position = \"rad\"")
+    });
+    let o = copre(&import_args(&rad, &csv, &d.join("rad.mcap"), &urdf));
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let stderr = text(&o.stderr);
+    assert!(
+        stderr.contains("joint 2 (joint2) reads 51.570 to 51.570 rad, beyond its limits"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("units.position"), "{stderr}");
+    let plain = root().join("examples/import/arm_map.toml");
+    let o = copre(&import_args(&plain, &csv, &d.join("deg.mcap"), &urdf));
+    assert!(!text(&o.stderr).contains("beyond its limits"));
+}
