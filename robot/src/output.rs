@@ -69,7 +69,24 @@ pub fn check_output_file(out: &Path, inputs: &[&Path]) -> Result<(), String> {
             i.display()
         ));
     }
-    check_folder_writable(out)
+    check_folder_exists(out)
+}
+
+/// Checks that the folder `out` would be written in exists and is a folder (metadata only: a
+/// writer that creates its temporary file next learns the rest from that).
+///
+/// # Errors
+/// What is wrong, in words.
+pub fn check_folder_exists(out: &Path) -> Result<(), String> {
+    let folder = folder_of(out);
+    match std::fs::metadata(folder) {
+        Err(_) => Err(format!(
+            "the folder {} does not exist; create it first",
+            folder.display()
+        )),
+        Ok(m) if !m.is_dir() => Err(format!("{} is not a folder", folder.display())),
+        Ok(_) => Ok(()),
+    }
 }
 
 /// The folder a file at `path` goes in (`.` for a bare name).
@@ -110,19 +127,8 @@ pub fn temp_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
 /// # Errors
 /// What is wrong, in words.
 pub fn check_folder_writable(out: &Path) -> Result<(), String> {
+    check_folder_exists(out)?;
     let folder = folder_of(out);
-    match std::fs::metadata(folder) {
-        Err(_) => {
-            return Err(format!(
-                "the folder {} does not exist; create it first",
-                folder.display()
-            ));
-        }
-        Ok(m) if !m.is_dir() => {
-            return Err(format!("{} is not a folder", folder.display()));
-        }
-        Ok(_) => {}
-    }
     match tempfile::Builder::new()
         .prefix(".copre-write-check.")
         .tempfile_in(folder)

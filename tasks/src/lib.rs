@@ -27,7 +27,9 @@ pub fn usage(e: impl Into<anyhow::Error>) -> anyhow::Error {
 }
 
 /// Refuses (a usage error, exit 2) to write `out`, given by `flag`, when it is one of the
-/// command's `inputs` or not a regular file ([`copre_robot::output::check_output_file`]).
+/// command's `inputs` or not a regular file ([`copre_robot::output::check_output_file`]), or
+/// when its folder takes no files ([`copre_robot::output::check_folder_writable`]): checked
+/// before the command's work, where the writers themselves only learn it at the end.
 ///
 /// # Errors
 /// The usage error naming the flag, the path and the input.
@@ -37,6 +39,7 @@ pub fn check_output(
     inputs: &[&std::path::Path],
 ) -> anyhow::Result<()> {
     copre_robot::output::check_output_file(out, inputs)
+        .and_then(|()| copre_robot::output::check_folder_writable(out))
         .map_err(|m| usage(anyhow::anyhow!("{flag} {}: {m}", out.display())))
 }
 
