@@ -2,9 +2,11 @@
 # Rebuilds the shipped detector models from scratch with the project's own pipeline: simulate,
 # record, train, calibrate. Every step is seeded. models/arx-copre/ and models/g1-copre/ are the
 # CoPRE models; models/arx-next/ and models/arx-dynamics/ the baselines the demos compare against.
-# On this project's 2-core machine the ARX CoPRE training takes about 14 minutes unloaded (27
-# under load) and NEXT's, on the same 163 000 windows, about 2.5 minutes per epoch on two
-# threads (from 31 s per epoch of the protocol's 33 400 windows): an hour or more in all.
+# All three ARX models are built from one recording (about 216 000 windows for CoPRE, 210 000
+# for NEXT, 214 000 for the dynamics baseline: the counts differ by each method's window
+# length). On this project's 2-core machine the ARX CoPRE training took 31 minutes under load
+# (27 epochs) and NEXT's 1.5-2 hours (36 epochs of about 2.5 minutes on two threads): two hours
+# or more in all.
 #
 #   models/build.sh [WORK_DIR] [ROBOTS]   (default WORK_DIR: target/model-build; ROBOTS: "arx g1",
 #                                          or one of them to rebuild only that robot's models)

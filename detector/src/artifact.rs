@@ -14,7 +14,7 @@
 
 use std::path::{Path, PathBuf};
 
-use copre_robot::Chain;
+use copre_robot::{Chain, Payload};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
@@ -45,6 +45,11 @@ pub const WEIGHTS_FILE: &str = "weights.safetensors";
 pub const CONFIG_FILE: &str = "config.json";
 /// The config format this crate writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
+/// The heaviest load a model's `payload` may add, kg: far above the arms copre targets (the ARX
+/// L5 carries 1.5 kg), a bound against a mistyped number, not a robot's rating.
+pub const PAYLOAD_MAX_MASS_KG: f64 = 50.0;
+/// The farthest from the tip a model's `payload` may have its centre of mass, m.
+pub const PAYLOAD_MAX_REACH_M: f64 = 2.0;
 
 /// A calibrated threshold and how it was obtained.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -116,6 +121,11 @@ pub struct ArtifactConfig {
     /// so that the model's chain loads with the same options. Written only when true.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub allow_nonphysical_urdf: bool,
+    /// A load at the tool that `urdf_text` does not describe, added to the model's chain
+    /// (`--payload`): every torque of the robot model and every Jacobian this model uses are the
+    /// loaded chain's. Written only when set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload: Option<Payload>,
     /// The chain's base link (its frame is the world frame of f̂ for a fixed base).
     pub base_link: String,
     /// The chain's tip link.
@@ -179,6 +189,9 @@ struct RawConfig {
     /// The URDF was accepted although it fails the physical checks; absent = false.
     #[serde(default)]
     allow_nonphysical_urdf: bool,
+    /// The load added to the URDF's chain; absent = none.
+    #[serde(default)]
+    payload: Option<Payload>,
     /// The chain's base link (its frame is the world frame of f̂ for a fixed base).
     base_link: String,
     /// The chain's tip link.
@@ -220,6 +233,7 @@ impl TryFrom<RawConfig> for ArtifactConfig {
             urdf_sha256: r.urdf_sha256,
             weights_sha256: r.weights_sha256,
             allow_nonphysical_urdf: r.allow_nonphysical_urdf,
+            payload: r.payload,
             base_link: r.base_link,
             tip_link: r.tip_link,
             sample_period_secs: r.sample_period_secs,
@@ -353,6 +367,7 @@ impl ModelArtifact {
             // what a config compares equal to after a save and load.
             weights_sha256: predictor.weights_bytes().ok().map(|b| sha256_hex_bytes(&b)),
             allow_nonphysical_urdf: false,
+            payload: None,
             base_link: chain.base_link().to_owned(),
             tip_link: chain.tip_link().to_owned(),
             sample_period_secs,
@@ -861,6 +876,15 @@ fn config_chain(c: &ArtifactConfig) -> Result<Chain> {
         Some(&c.tip_link),
         copre_robot::ChainOptions::default().with_allow_nonphysical(c.allow_nonphysical_urdf),
     )?;
+    let chain = match &c.payload {
+        None => chain,
+        Some(p) => {
+            if let Some(problem) = p.problem(PAYLOAD_MAX_MASS_KG, PAYLOAD_MAX_REACH_M) {
+                return Err(artifact_error(Path::new(CONFIG_FILE), "payload", problem));
+            }
+            chain.with_payload(p)
+        }
+    };
     if chain.joint_names() != c.joint_names {
         return Err(artifact_error(
             Path::new(CONFIG_FILE),

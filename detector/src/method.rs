@@ -114,6 +114,12 @@ impl Method {
         )
     }
 
+    /// Whether the method's predicted torques come from the robot model (its URDF and any
+    /// payload) rather than being learned from recordings.
+    pub fn uses_robot_model(self) -> bool {
+        matches!(self, Method::Dynamics | Method::Momentum)
+    }
+
     /// How the method's residuals become a score.
     pub fn aggregation(self) -> Aggregation {
         match self {

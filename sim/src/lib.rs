@@ -91,5 +91,5 @@ pub use self::robot_kind::RobotKind;
 pub use self::scene::{
     BoxObject, ContactWrench, EeContact, ObjectId, ProbeId, Scene, SceneConfig, from_pose, to_pose,
 };
-pub use self::sim_arm::{SimArm, SimArmConfig, TipPayload};
+pub use self::sim_arm::{SimArm, SimArmConfig};
 pub use self::world::{ArmWorld, Grasp, GroundTruth, WorldConfig};

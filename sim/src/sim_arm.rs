@@ -21,7 +21,7 @@
 
 use copre_robot::math::{Isometry3, Matrix3, Vector3};
 use copre_robot::models::{arx_l5, arx_l5_official, g1_right_arm};
-use copre_robot::{Arm, Chain, Geometry, JointCommand, JointLimits, JointState};
+use copre_robot::{Arm, Chain, Geometry, JointCommand, JointLimits, JointState, Payload};
 use std::sync::OnceLock;
 
 use rand::Rng;
@@ -124,57 +124,30 @@ pub fn plant_chain(robot: RobotKind, instance_seed: u64) -> Result<Chain> {
     }
 }
 
-/// A mass in the gripper that the nominal model, the controller's gravity compensation and every
-/// detector do not know about (a payload change): it enters the plant's last body only, as a
-/// solid 4 cm cube of `mass_kg` centred at `com_in_tip_m` (tip frame).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TipPayload {
-    /// Mass, kg (0 to 2).
-    pub mass_kg: f64,
-    /// Centre of mass in the tip frame, m.
-    pub com_in_tip_m: [f64; 3],
-}
-
-impl TipPayload {
-    /// Edge of the cube the inertia is computed for, m.
-    pub const EDGE_M: f64 = 0.04;
-
-    /// `mass_kg` centred `along_m` beyond the tip along the tip's x axis (the approach axis).
-    pub fn at_tip(mass_kg: f64, along_m: f64) -> Self {
-        Self {
-            mass_kg,
-            com_in_tip_m: [along_m, 0.0, 0.0],
-        }
+/// `chain` with `payload` combined into its last moving body: a mass in the gripper that the
+/// nominal model, the controller's gravity compensation and every detector do not know about (a
+/// payload change) enters the plant this way, with a 4 cm cube's inertia
+/// ([`Payload::inertia_at_com`]).
+///
+/// # Errors
+/// A mass outside [0, 2] kg or a non-finite or farther than 0.3 m centre of mass.
+pub fn plant_with_payload(chain: &Chain, payload: &Payload) -> Result<Chain> {
+    if !(payload.mass_kg.is_finite() && (0.0..=2.0).contains(&payload.mass_kg)) {
+        return Err(Error::InvalidParameter {
+            name: "payload.mass_kg",
+            value: payload.mass_kg,
+            expected: "a mass in [0, 2] kg",
+        });
     }
-
-    /// `chain` with the payload combined into its last moving body.
-    ///
-    /// # Errors
-    /// A mass outside [0, 2] kg or a non-finite or farther than 0.3 m centre of mass.
-    pub fn apply(&self, chain: &Chain) -> Result<Chain> {
-        if !(self.mass_kg.is_finite() && (0.0..=2.0).contains(&self.mass_kg)) {
-            return Err(Error::InvalidParameter {
-                name: "payload.mass_kg",
-                value: self.mass_kg,
-                expected: "a mass in [0, 2] kg",
-            });
-        }
-        let com = Vector3::new(
-            self.com_in_tip_m[0],
-            self.com_in_tip_m[1],
-            self.com_in_tip_m[2],
-        );
-        let reach = com.norm();
-        if !(reach.is_finite() && reach <= 0.3) {
-            return Err(Error::InvalidParameter {
-                name: "payload.com_in_tip_m",
-                value: reach,
-                expected: "a centre of mass within 0.3 m of the tip",
-            });
-        }
-        let i = self.mass_kg * Self::EDGE_M * Self::EDGE_M / 6.0;
-        Ok(chain.with_tip_payload(self.mass_kg, com, Matrix3::identity() * i))
+    let reach = payload.com().norm();
+    if !(reach.is_finite() && reach <= 0.3) {
+        return Err(Error::InvalidParameter {
+            name: "payload.com_in_tip_m",
+            value: reach,
+            expected: "a centre of mass within 0.3 m of the tip",
+        });
     }
+    Ok(chain.with_payload(payload))
 }
 
 /// Settings of a [`SimArm`].
@@ -201,7 +174,7 @@ pub struct SimArmConfig {
     /// Distance from every object within which the engine must step, m.
     pub skip_margin_m: f64,
     /// A payload the models do not know about (`None`: the gripper as modelled).
-    pub payload: Option<TipPayload>,
+    pub payload: Option<Payload>,
     /// Multiplies the readout's current-noise σ (1: the readout's own σ).
     pub noise_scale: f64,
     /// Load-dependent gearbox friction per gear stage ([`load_friction_per_joint`]; 0: none).

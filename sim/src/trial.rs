@@ -25,7 +25,7 @@ use crate::broad::broad_path;
 use crate::realism::Realism;
 use crate::sdk::{ArxSdkConfig, SdkMode};
 use crate::workcell::Workcell;
-use crate::{BookStack, Error, Result, RobotKind, SceneConfig, SimArm, SimArmConfig, TipPayload};
+use crate::{BookStack, Error, Result, RobotKind, SceneConfig, SimArm, SimArmConfig};
 use copre_motion::{CartesianPath, JointStreamer};
 use copre_motion::{IkConfig, IkSolver};
 
@@ -83,7 +83,7 @@ pub struct TrialSpec {
     /// The ARX SDK configuration (default: the L5's).
     pub sdk: Option<ArxSdkConfig>,
     /// A payload in the gripper that the models do not know about.
-    pub payload: Option<TipPayload>,
+    pub payload: Option<copre_robot::Payload>,
     /// The readout noise and the broad motion's envelope.
     pub realism: Realism,
     /// A run of a later session ([`crate::session`]; `None`: the calibration session).

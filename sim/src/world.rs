@@ -31,7 +31,7 @@ use crate::motor::JointDrive;
 use crate::plant::{ArmPlant, ContactLoad, LinkLoad};
 use crate::rng::{Stream, stream_rng};
 use crate::sim_arm::{
-    TipPayload, armature_kg_m2, load_friction_per_joint, lowest_link_z_at, plant_chain,
+    armature_kg_m2, load_friction_per_joint, lowest_link_z_at, plant_chain, plant_with_payload,
 };
 use crate::sway::TorsoSway;
 use crate::{
@@ -63,7 +63,7 @@ pub struct WorldConfig {
     /// Distance from every object within which the engine must step, m.
     pub skip_margin_m: f64,
     /// A payload the models do not know about (`None`: the gripper as modelled).
-    pub payload: Option<TipPayload>,
+    pub payload: Option<copre_robot::Payload>,
     /// Load-dependent gearbox friction per gear stage ([`load_friction_per_joint`]; 0: none).
     pub load_friction: f64,
     /// Plant steps between two checks of the links' clearance (every controller cycle).
@@ -228,7 +228,7 @@ impl ArmWorld {
         let presliding: Vec<f64> = (0..n).map(|_| warm.random_range(-1.0..=1.0)).collect();
         let mut plant_model = plant_chain(robot, config.instance_seed)?;
         if let Some(p) = &config.payload {
-            plant_model = p.apply(&plant_model)?;
+            plant_model = plant_with_payload(&plant_model, p)?;
         }
         let mut plant =
             ArmPlant::new(plant_model, armature_kg_m2(robot), friction, &config.q0_rad)?;

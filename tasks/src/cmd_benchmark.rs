@@ -19,13 +19,14 @@ use anyhow::Context as _;
 use clap::{Args, ValueEnum};
 use copre_detector::method::Method;
 use copre_detector::score::Aggregation;
+use copre_robot::Payload;
 use copre_robot::recording::{RecordingMeta, RecordingWriter};
 use copre_sim::protocol::{
     Manifest, ManifestEntry, Profile, RecordConfig, Role, RunKind, prepare_output_dir, record,
 };
 use copre_sim::session::LaterSession;
 use copre_sim::trial::{TrialKind, TrialSpec, run_trial};
-use copre_sim::{RobotKind, SimArmConfig, TipPayload};
+use copre_sim::{RobotKind, SimArmConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::report::harness::{Dataset, G1_BUDGET, G1_WINDOW_SECS, TrainBudget, Variant};
@@ -200,6 +201,11 @@ pub struct BenchmarkArgs {
     /// not physical.
     #[arg(long, requires = "logs")]
     pub allow_nonphysical: bool,
+    /// With `--logs`: a load at the tool the URDF does not model, added to every method's
+    /// chain (KG,X_MM,Y_MM,Z_MM: kg, then its centre of mass in mm in the tip frame, as `copre
+    /// log check --load` prints it).
+    #[arg(long, requires = "logs", value_name = "KG,X_MM,Y_MM,Z_MM", value_parser = copre_tasks::cli::payload_flag)]
+    pub payload: Option<copre_tasks::cli::PayloadFlag>,
     /// How much to run (`tiny` is the CI miniature).
     #[arg(long, value_enum, default_value = "quick")]
     pub profile: BenchProfile,
@@ -296,7 +302,7 @@ struct ExtraRun {
     speed_m_s: f64,
     stack: Option<copre_sim::BookStack>,
     repeat: usize,
-    payload: Option<TipPayload>,
+    payload: Option<Payload>,
     session: Option<LaterSession>,
 }
 
@@ -460,7 +466,7 @@ fn payload_runs(
 ) -> Vec<ExtraRun> {
     let mut runs = Vec::new();
     for &kg in payloads_kg {
-        let payload = Some(TipPayload::at_tip(kg, PAYLOAD_COM_BEYOND_TIP_M));
+        let payload = Some(Payload::at_tip(kg, PAYLOAD_COM_BEYOND_TIP_M));
         let grams = kg * 1000.0;
         for r in 0..repeats {
             runs.push(ExtraRun {
@@ -1173,6 +1179,7 @@ pub fn run(a: BenchmarkArgs) -> anyhow::Result<ExitCode> {
                 merge_secs: a.merge_secs,
                 min_event_secs: a.min_event_secs,
                 allow_nonphysical: a.allow_nonphysical,
+                payload: a.payload.and_then(copre_tasks::cli::PayloadFlag::load),
             };
             return crate::logs_bench::run(dir, &a.out, &settings);
         }

@@ -15,6 +15,8 @@ use copre_detector::{
 use copre_robot::recording::RecordingWriter;
 use copre_robot::{Chain, ChainOptions};
 
+use copre_tasks::cli::PayloadFlag;
+
 use crate::usage;
 
 /// Arguments of `copre train`.
@@ -85,6 +87,13 @@ pub struct TrainArgs {
     /// runs' 99th percentile) and for 2 s after. Off by default (b fixed, the paper's).
     #[arg(long, value_name = "SECS", allow_negative_numbers = true)]
     pub track_bias: Option<f64>,
+    /// A load at the tool the URDF does not model, added to the chain: KG,X_MM,Y_MM,Z_MM, the
+    /// mass in kg and its centre of mass in mm in the tip frame, as `copre log check --load`
+    /// prints it (or `none`). The model keeps it: its model-based torques (the `dynamics`
+    /// and `momentum` baselines) and the training logs' check against the robot model include
+    /// it; calibrate, detect and eval use it unless given their own `--payload`.
+    #[arg(long, value_name = "KG,X_MM,Y_MM,Z_MM", value_parser = copre_tasks::cli::payload_flag)]
+    pub payload: Option<PayloadFlag>,
 }
 
 /// Arguments of `copre calibrate`.
@@ -100,6 +109,12 @@ pub struct CalibrateArgs {
     /// `zero-alarm` or `fa-budget=1%`.
     #[arg(long, default_value = "zero-alarm")]
     pub rule: String,
+    /// A load at the tool the URDF does not model, added to the chain: KG,X_MM,Y_MM,Z_MM, the
+    /// mass in kg and its centre of mass in mm in the tip frame, as `copre log check --load`
+    /// prints it (or `none`), in place of the model's: for a tool changed since training. The
+    /// calibrated model keeps it.
+    #[arg(long, value_name = "KG,X_MM,Y_MM,Z_MM", value_parser = copre_tasks::cli::payload_flag)]
+    pub payload: Option<PayloadFlag>,
 }
 
 /// Arguments of `copre detect`.
@@ -118,6 +133,11 @@ pub struct DetectArgs {
     /// dips below γ for a sample or two in the middle of one push.
     #[arg(long, default_value_t = 0.5, value_parser = copre_tasks::cli::secs_from_0)]
     pub merge_secs: f64,
+    /// A load at the tool the URDF does not model, added to the chain: KG,X_MM,Y_MM,Z_MM, the
+    /// mass in kg and its centre of mass in mm in the tip frame, as `copre log check --load`
+    /// prints it (or `none`), in place of the model's, for this run only.
+    #[arg(long, value_name = "KG,X_MM,Y_MM,Z_MM", value_parser = copre_tasks::cli::payload_flag)]
+    pub payload: Option<PayloadFlag>,
 }
 
 /// Whether `method` trains by epochs (the learned predictors) rather than being fitted in one
@@ -482,6 +502,11 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
     let val_runs = read_runs(&va)?;
     let options = ChainOptions::default().with_allow_nonphysical(a.allow_nonphysical);
     let chain = chain_of(&train_runs[0], a.base.as_deref(), a.tip.as_deref(), options)?;
+    let payload = a.payload.and_then(PayloadFlag::load);
+    let chain = match &payload {
+        Some(p) => chain.with_payload(p),
+        None => chain,
+    };
     refuse_mixed_urdfs(train_runs.iter().chain(&val_runs))?;
     refuse_out_of_range(&chain, train_runs.iter().chain(&val_runs))?;
     model_check(&chain, &train_runs, a.ignore_model_check)?;
@@ -536,6 +561,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
     bar.finish_and_clear();
     let mut artifact = artifact;
     artifact.config.allow_nonphysical_urdf = a.allow_nonphysical;
+    artifact.config.payload = payload;
     let score = match a.score.as_str() {
         "joint" => Some(copre_detector::score::Aggregation::WhitenedNorm),
         "combined" => Some(copre_detector::score::Aggregation::Combined),
@@ -602,6 +628,17 @@ pub fn train(a: TrainArgs) -> anyhow::Result<ExitCode> {
         ),
         _ => println!("score: {}", c.aggregation.name()),
     }
+    if let Some(p) = &c.payload {
+        println!(
+            "payload: {}, in the model's chain (--payload){}",
+            copre_tasks::cli::payload_words(p),
+            if method.uses_robot_model() {
+                ""
+            } else {
+                "; the learned torques do not use it, the training logs' model check did"
+            }
+        );
+    }
     println!("model written to {} (not calibrated yet)", a.out.display());
     Ok(ExitCode::SUCCESS)
 }
@@ -641,6 +678,36 @@ pub(crate) fn parse_rule(text: &str) -> anyhow::Result<CalibrationRule> {
     Ok(CalibrationRule::FaBudget { budget })
 }
 
+/// Puts `flag`'s load (or none) into `artifact` in place of the model's, saying so, and what
+/// it changes: only a model-based method's torques.
+pub(crate) fn use_payload(artifact: &mut ModelArtifact, flag: Option<PayloadFlag>) {
+    let Some(flag) = flag else {
+        return;
+    };
+    let describe = |p: Option<copre_robot::Payload>| {
+        p.map_or_else(
+            || "none".to_owned(),
+            |p| copre_tasks::cli::payload_words(&p),
+        )
+    };
+    let c = &mut artifact.config;
+    let before = describe(c.payload);
+    c.payload = flag.load();
+    let method = c.method;
+    let effect = if method.uses_robot_model() {
+        format!("the {method} baseline's model torques include it")
+    } else {
+        format!(
+            "it changes nothing the {method} method scores with (its torques are learned from \
+             the recordings; the payload enters only a model-based method's torques)"
+        )
+    };
+    eprintln!(
+        "payload: {} (--payload; the model had {before}); {effect}",
+        describe(c.payload)
+    );
+}
+
 /// `copre calibrate`.
 pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
     let rule = parse_rule(&a.rule)?;
@@ -651,6 +718,7 @@ pub fn calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
         &a.model.join(copre_detector::artifact::CONFIG_FILE),
     )
     .map_err(|m| usage(anyhow::anyhow!("--model {}: {m}", a.model.display())))?;
+    use_payload(&mut artifact, a.payload);
     let chain = artifact.chain().map_err(usage)?;
     let files = resolve_inputs(&a.data).map_err(usage)?;
     // From manifests, the calibration role; recordings no manifest names, all of them.
@@ -744,7 +812,8 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
         let model = copre_tasks::model_files(&a.model);
         copre_tasks::check_output("--out", out, &[&a.file, &model[0], &model[1]])?;
     }
-    let artifact = ModelArtifact::load(&a.model).map_err(usage)?;
+    let mut artifact = ModelArtifact::load(&a.model).map_err(usage)?;
+    use_payload(&mut artifact, a.payload);
     let gamma = artifact
         .config
         .calibration

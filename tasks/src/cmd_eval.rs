@@ -53,6 +53,11 @@ pub struct EvalArgs {
     /// Label stretches shorter than this (after merging) are switch blips, not events, s.
     #[arg(long, default_value_t = 0.0, value_parser = copre_tasks::cli::secs_from_0)]
     pub min_event_secs: f64,
+    /// A load at the tool the URDF does not model, added to the chain: KG,X_MM,Y_MM,Z_MM, the
+    /// mass in kg and its centre of mass in mm in the tip frame, as `copre log check --load`
+    /// prints it (or `none`), in place of the model's, for this evaluation only.
+    #[arg(long, value_name = "KG,X_MM,Y_MM,Z_MM", value_parser = copre_tasks::cli::payload_flag)]
+    pub payload: Option<copre_tasks::cli::PayloadFlag>,
 }
 
 /// One event in the JSON.
@@ -227,7 +232,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         inputs.extend(model.iter().map(PathBuf::as_path));
         copre_tasks::check_output("--json", json, &inputs)?;
     }
-    let artifact = ModelArtifact::load(&a.model).map_err(usage)?;
+    let mut artifact = ModelArtifact::load(&a.model).map_err(usage)?;
+    crate::cmd_detect::use_payload(&mut artifact, a.payload);
     let cal = artifact.config.calibration.clone().ok_or_else(|| {
         usage(anyhow::anyhow!(
             "{}: not calibrated; run `copre calibrate` first",

@@ -61,6 +61,8 @@ pub struct LogBenchSettings {
     pub min_event_secs: f64,
     /// Accept the recordings' URDF although it fails the physical checks.
     pub allow_nonphysical: bool,
+    /// A load at the tool added to the chain of every method (`--payload`).
+    pub payload: Option<copre_robot::Payload>,
 }
 
 /// The unit of γ in words for the results table.
@@ -599,6 +601,16 @@ pub fn run(dir: &Path, out: &Path, s: &LogBenchSettings) -> anyhow::Result<ExitC
     let (d, data) = read_logs(dir)?;
     let options = copre_robot::ChainOptions::default().with_allow_nonphysical(s.allow_nonphysical);
     let chain = crate::cmd_detect::chain_of(&d.train[0], None, None, options)?;
+    let chain = match &s.payload {
+        Some(p) => {
+            eprintln!(
+                "payload: {} in every method's chain (--payload)",
+                copre_tasks::cli::payload_words(p)
+            );
+            chain.with_payload(p)
+        }
+        None => chain,
+    };
     eprintln!(
         "logs: {} training, {} validation, {} calibration, {} held-out, {} contact recordings \
          of `{}`",

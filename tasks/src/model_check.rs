@@ -448,6 +448,15 @@ fn write_load(s: &mut String, p: &PayloadFit, names: &[String]) {
         "  with the map's torque gains (check the map on logs without the load first): {}",
         gains.join(", ")
     );
+    let _ = writeln!(
+        s,
+        "  to add it to a model: `--payload {:.4},{:.1},{:.1},{:.1}` on copre train (or \
+         calibrate, detect, eval), or --write-urdf for a URDF with the load as a link",
+        p.mass_kg,
+        c[0] * 1e3,
+        c[1] * 1e3,
+        c[2] * 1e3
+    );
 }
 
 impl Check {

@@ -3,13 +3,11 @@
 //! user loop).
 
 use copre_motion::{IkConfig, IkSolver};
-use copre_robot::{Arm, JointCommand};
+use copre_robot::{Arm, JointCommand, Payload};
 use copre_sim::sdk::{DampingCause, SdkMode};
 use copre_sim::trial::{TrialKind, TrialSpec, run_trial, start_configuration};
 use copre_sim::workcell::Workcell;
-use copre_sim::{
-    PAPER_SLIDING_RESISTANCE_N, RobotKind, SimArm, SimArmConfig, TipPayload, paper_stacks,
-};
+use copre_sim::{PAPER_SLIDING_RESISTANCE_N, RobotKind, SimArm, SimArmConfig, paper_stacks};
 
 /// An arm at the push path's hover pose, holding it with the cell's gains, drifts less than
 /// 0.5 mm between 1 s and 5 s (after the start-up transient of the model error; measured
@@ -206,8 +204,8 @@ fn a_payload_adds_its_gravity_torque_to_the_plant_only() {
     let solver = IkSolver::new(&nominal, IkConfig::default());
     let pose = *cell.push_path(0.04).start();
     let q0 = start_configuration(&cell, &solver, &pose).unwrap();
-    let payload = TipPayload::at_tip(0.2, 0.03);
-    let held_torques = |payload: Option<TipPayload>| {
+    let payload = Payload::at_tip(0.2, 0.03);
+    let held_torques = |payload: Option<Payload>| {
         let mut config = SimArmConfig::new(robot, 3, 4, q0.clone());
         config.scene = cell.scene_config(&config.scene);
         config.payload = payload;
@@ -235,8 +233,7 @@ fn a_payload_adds_its_gravity_torque_to_the_plant_only() {
     let (with, q, hold1) = held_torques(Some(payload));
     let plant = copre_sim::sim_arm::plant_chain(robot, 3).unwrap();
     let g = copre_robot::math::Vector3::new(0.0, 0.0, -9.81);
-    let expected: Vec<f64> = payload
-        .apply(&plant)
+    let expected: Vec<f64> = copre_sim::sim_arm::plant_with_payload(&plant, &payload)
         .unwrap()
         .gravity_torques(&q, &g)
         .iter()
@@ -254,6 +251,8 @@ fn a_payload_adds_its_gravity_torque_to_the_plant_only() {
         );
     }
     for bad in [-0.1, 2.5, f64::NAN] {
-        assert!(TipPayload::at_tip(bad, 0.0).apply(&plant).is_err());
+        assert!(
+            copre_sim::sim_arm::plant_with_payload(&plant, &Payload::at_tip(bad, 0.0)).is_err()
+        );
     }
 }

@@ -571,7 +571,7 @@ pub(crate) fn sim_broad(
     instance: u64,
     run: u64,
     secs: f64,
-    payload: Option<copre_sim::TipPayload>,
+    payload: Option<copre_robot::Payload>,
 ) {
     use copre_sim::trial::{TrialKind, TrialSpec, run_trial};
     let robot = copre_sim::RobotKind::Arx;

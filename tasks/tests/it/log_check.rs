@@ -70,7 +70,7 @@ fn load_estimate_recovers_a_simulated_payload() {
     let bare = dir.path().join("bare.mcap");
     sim_broad(&bare, 3, 11, 90.0, None);
     let com = [0.04, 0.015, -0.01];
-    let payload = copre_sim::TipPayload {
+    let payload = copre_robot::Payload {
         mass_kg: 0.2,
         com_in_tip_m: com,
     };

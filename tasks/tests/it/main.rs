@@ -189,6 +189,7 @@ mod import_csv;
 mod log_check;
 mod log_info;
 mod logs_benchmark;
+mod payload;
 mod shipped_models;
 mod sim_to_detector;
 mod windows_in_seconds;

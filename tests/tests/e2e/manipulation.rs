@@ -107,42 +107,62 @@ fn on_both_arms_the_detector_feels_a_spine_and_the_retry_inserts_the_book() {
     }
 }
 
+/// A scene of the development range 3000–3049 whose entrance only the side search gets
+/// through with the shipped model (3011 and 3043 do; 3020 did with the model shipped before
+/// December 2026, which was trained on an older recording of the same seeds).
+const SIDE_SEARCH_SEED: u64 = 3011;
+
 #[test]
 fn a_push_blocked_at_the_entrance_searches_sideways_and_inserts_the_book() {
-    // `tasks insert-book --seed 3020`: the gap 4.2 mm from where it is believed. The first
-    // pushes meet a neighbour's spine at the row's entrance and turn it a little, so the
-    // entrance is narrower than the gap. With the side search, the third attempt's push is
-    // blocked, moves 1.5 mm across in place and goes on to depth; without it (the same task with
-    // no side steps) all five attempts end in a contact.
+    // `tasks insert-book --seed SIDE_SEARCH_SEED`: the first pushes meet a neighbour's spine at
+    // the row's entrance and turn it a little, so the entrance is narrower than the gap. With
+    // the side search a blocked push moves a few millimetres across in place and goes on to
+    // depth; without it (the same task with no side steps) all five attempts end in a contact.
     let scene = InsertScene {
-        shelf: ShelfScene::randomized(3020),
+        shelf: ShelfScene::randomized(SIDE_SEARCH_SEED),
         with_books: true,
     };
     let cell = Workcell::of(RobotKind::Arx);
     let with_search = insert::believed_task(&scene.shelf, &cell);
     assert!(!with_search.entry.as_ref().unwrap().side_steps_m.is_empty());
-    let s = insert::run_task(&spec(ArmChoice::Sim, 3020), &scene, &copre(), &with_search).unwrap();
+    let s = insert::run_task(
+        &spec(ArmChoice::Sim, SIDE_SEARCH_SEED),
+        &scene,
+        &copre(),
+        &with_search,
+    )
+    .unwrap();
     assert!(s.success, "{}", s.text());
 
     let mut without = with_search.clone();
     without.entry.as_mut().unwrap().side_steps_m.clear();
-    let s = insert::run_task(&spec(ArmChoice::Sim, 3020), &scene, &copre(), &without).unwrap();
+    let s = insert::run_task(
+        &spec(ArmChoice::Sim, SIDE_SEARCH_SEED),
+        &scene,
+        &copre(),
+        &without,
+    )
+    .unwrap();
     assert!(!s.success, "{}", s.text());
     assert_eq!(s.report.contacts, 5, "{}", s.text());
 }
 
 #[test]
 fn on_both_arms_a_near_fit_graze_is_felt_through_and_the_first_push_inserts_the_book() {
-    // The gap 3 mm from where it is believed (`tasks insert-book --seed 3 --gap-offset-mm 3`):
-    // the held book's corner rubs a neighbour's spine at the row's entrance. The detector
-    // confirms the contact; the book keeps advancing under the probes, so the first push goes
-    // on to depth.
+    // The gap 3.2 mm from where it is believed (`tasks insert-book --seed 9 --gap-offset-mm
+    // 3.2`): the held book's corner rubs a neighbour's spine at the row's entrance with 1.4 N.
+    // The detector confirms the contact; the book keeps advancing under the probes, so the
+    // first push goes on to depth. A rub this light is at the detector's limit: the score
+    // peaks at 1.1–1.2 γ for a few samples (`copre detect` on the run without a detector), and
+    // over seeds 1–30 at a 3 mm offset both the shipped model and the one before it confirm
+    // such a rub in 2 or 3 of 60 runs on the two arms, so a rebuilt model may need another
+    // scene to show the probes.
     let scene = InsertScene {
-        shelf: ShelfScene::randomized(3).with_gap_offset(0.003),
+        shelf: ShelfScene::randomized(9).with_gap_offset(0.0032),
         with_books: true,
     };
     for arm in [ArmChoice::Sim, ArmChoice::ArxVirtual] {
-        let s = insert::run(&spec(arm, 3), &scene, &copre()).unwrap();
+        let s = insert::run(&spec(arm, 9), &scene, &copre()).unwrap();
         assert!(s.success, "{}", s.text());
         assert_eq!(
             (s.report.attempts, s.report.contacts),
