@@ -129,12 +129,7 @@ fn check_each<T: Copy + Into<f64>>(
 /// `value` as a person reads it: plain, or in exponent form when it is very large or very
 /// small (1e308 rather than 309 digits).
 fn compact(value: f64) -> String {
-    let a = value.abs();
-    if a != 0.0 && a.is_finite() && !(1e-4..1e9).contains(&a) {
-        format!("{value:e}")
-    } else {
-        value.to_string()
-    }
+    copre_robot::words::number(value, None)
 }
 
 /// The [`Error::OutOfRange`] of `field` = `value`.

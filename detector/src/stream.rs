@@ -32,7 +32,8 @@ pub const GAP_PERIODS: f64 = 3.0;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "fault", rename_all = "kebab-case")]
 pub enum FaultKind {
-    /// A NaN or infinite value in the time, state or command.
+    /// A NaN or infinite value in the time, state or command (its gains and feed-forward
+    /// torque included).
     NonFinite,
     /// A vector with another length than the model's joint count.
     MissingJoint {
@@ -74,7 +75,8 @@ pub enum FaultKind {
         secs: f64,
     },
     /// A reading outside what the arm can do: beyond twice the joint's URDF limit (position
-    /// by more than 0.5 rad, velocity, effort), or a position step faster than that speed.
+    /// by more than 0.5 rad, velocity, effort), a position step faster than that speed, or a
+    /// torque step over one sample larger than the effort limit.
     OutOfRange {
         /// The joint (0-based).
         joint: usize,
@@ -87,6 +89,11 @@ pub enum FaultKind {
     },
     /// The model's score is not finite: an input far outside its training data.
     NonFiniteScore,
+}
+
+/// A reading as a person reads it (four decimals at most).
+fn reading(x: f64) -> String {
+    copre_robot::words::number(x, Some(4))
 }
 
 /// Which reading of a [`FaultKind::OutOfRange`] fault.
@@ -104,6 +111,8 @@ pub enum RangeSignal {
     PositionVersusVelocity,
     /// The torque reading, N·m.
     Torque,
+    /// The torque's change over one sample, N·m.
+    TorqueStep,
 }
 
 impl std::fmt::Display for RangeSignal {
@@ -116,6 +125,7 @@ impl std::fmt::Display for RangeSignal {
                 "position step beyond what its velocity readings show (rad/s)"
             }
             Self::Torque => "torque (N·m)",
+            Self::TorqueStep => "torque step over one sample (N·m)",
         })
     }
 }
@@ -182,9 +192,11 @@ impl std::fmt::Display for FaultKind {
                 bound,
             } => write!(
                 f,
-                "joint {}'s {signal} reads {value:.4e}, beyond the arm's bound {bound:.4} (a \
-                 glitch, a wrong unit or sign, or a model of another arm)",
-                joint + 1
+                "joint {}'s {signal} reads {}, beyond the arm's bound {} (a glitch, a wrong \
+                 unit or sign, or a model of another arm)",
+                joint + 1,
+                reading(*value),
+                reading(*bound)
             ),
             Self::NonFiniteScore => f.write_str(
                 "the model's score is not finite (an input far outside its training data)",
@@ -381,12 +393,15 @@ impl JointStuck {
 
 /// The arm's bounds on what a reading can be, per joint, from the URDF's limits: a position
 /// more than [`POSITION_MARGIN_RAD`] outside the limits, a speed or torque above twice its
-/// limit plus one unit. Bounds a URDF leaves infinite, zero or absent are not checked.
+/// limit plus one unit, a torque step over one sample larger than the limit. Bounds a URDF
+/// leaves infinite, zero or absent are not checked.
 #[derive(Clone, Debug)]
 struct Ranges {
     position: Vec<(f64, f64)>,
     velocity: Vec<f64>,
     torque: Vec<f64>,
+    /// The largest torque change over one sample, N·m: the joint's effort limit.
+    torque_step: Vec<f64>,
 }
 
 /// How far a position may read outside its URDF limits before it is out of range, rad (an
@@ -426,6 +441,17 @@ impl Ranges {
                 .map(|l| bound(l.velocity_rad_s))
                 .collect(),
             torque: limits.joints.iter().map(|l| bound(l.effort_nm)).collect(),
+            torque_step: limits
+                .joints
+                .iter()
+                .map(|l| {
+                    if l.effort_nm.is_finite() && l.effort_nm > 0.0 {
+                        l.effort_nm
+                    } else {
+                        f64::INFINITY
+                    }
+                })
+                .collect(),
         }
     }
 
@@ -464,6 +490,13 @@ impl Ranges {
                 let limit = 0.5 * self.velocity[j];
                 if dt > 0.0 && (rate - mean).abs() > limit {
                     return Some(out(RangeSignal::PositionVersusVelocity, rate - mean, limit));
+                }
+                // A jump by more than the motor's rated torque in one sample (a spike of the
+                // current reading, or a bit error): no contact the detector is for makes
+                // it, and a reading like this would poison the model's history.
+                let step = st.tau_nm[j] - p.state.tau_nm[j];
+                if step.abs() > self.torque_step[j] {
+                    return Some(out(RangeSignal::TorqueStep, step, self.torque_step[j]));
                 }
             }
         }
@@ -506,7 +539,13 @@ impl Gate {
         } else if !t.is_finite()
             || ![&s.state.q_rad, &s.state.qd_rad_s, &s.state.tau_nm]
                 .into_iter()
-                .chain([&s.command.q_rad, &s.command.qd_rad_s])
+                .chain([
+                    &s.command.q_rad,
+                    &s.command.qd_rad_s,
+                    &s.command.tau_ff_nm,
+                    &s.command.kp,
+                    &s.command.kd,
+                ])
                 .all(|v| v.iter().all(|x| x.is_finite()))
         {
             Err(FaultKind::NonFinite)
@@ -1221,6 +1260,13 @@ mod tests {
             signal(check(&|s| s.state.q_rad[1] = 1.6)),
             Some(RangeSignal::Position)
         );
+        // A spike of 5 N·m on a 3 N·m joint: inside twice the limit, but no motor steps by
+        // more than its rating in one sample; 2.5 N·m is a step it can make.
+        assert_eq!(
+            signal(check(&|s| s.state.tau_nm[1] = 5.0)),
+            Some(RangeSignal::TorqueStep)
+        );
+        assert_eq!(check(&|s| s.state.tau_nm[1] = 2.5), None);
         assert_eq!(
             signal(check(&|s| s.state.qd_rad_s[1] = -6.0)),
             Some(RangeSignal::Velocity)
@@ -1276,6 +1322,11 @@ mod tests {
         let mut nan = sample(0.12);
         nan.state.tau_nm[1] = f64::NAN;
         assert_eq!(g.check(&nan), Err(FaultKind::NonFinite));
+        // A corrupt gain is a fault too, though the score does not read it: the command
+        // record is damaged (`log info` names such samples).
+        let mut nan_gain = sample(0.125);
+        nan_gain.command.kd = vec![f64::NAN; 2];
+        assert_eq!(g.check(&nan_gain), Err(FaultKind::NonFinite));
         let mut short = sample(0.13);
         short.command.qd_rad_s.pop();
         assert_eq!(

@@ -54,8 +54,13 @@ pub(crate) fn load(
     };
     // Before the parser: it recurses per nesting level, and it would read xacro as plain XML.
     check_plain_urdf(urdf_text, origin)?;
-    let robot =
-        urdf_rs::read_from_string(urdf_text).map_err(|e| err(format!("cannot parse: {e}")))?;
+    let robot = urdf_rs::read_from_string(urdf_text).map_err(|e| {
+        // The parser names neither the line nor the element; the scan finds the attribute.
+        err(crate::urdf_text::diagnose(urdf_text).unwrap_or_else(|| {
+            let e = e.to_string();
+            format!("cannot parse: {}", e.trim_start_matches("custom: "))
+        }))
+    })?;
     let tree = Tree::new(&robot).map_err(err)?;
     let physical = !options.allow_nonphysical;
     if physical {
@@ -253,6 +258,18 @@ impl BodyAcc {
     }
 }
 
+/// Refuses a link or joint name with a control character (a newline or a terminal escape):
+/// no robot names a part so, and every message that names the part would carry it.
+fn check_name(what: &str, name: &str) -> Result<(), String> {
+    if name.chars().any(char::is_control) {
+        return Err(format!(
+            "{what} name `{}` has a control character; expected a printable name",
+            name.escape_debug()
+        ));
+    }
+    Ok(())
+}
+
 /// Index over a parsed URDF: link names, each link's parent joint and child joints.
 struct Tree<'a> {
     robot: &'a urdf_rs::Robot,
@@ -267,6 +284,7 @@ impl<'a> Tree<'a> {
     fn new(robot: &'a urdf_rs::Robot) -> Result<Self, String> {
         let mut index = HashMap::new();
         for (i, l) in robot.links.iter().enumerate() {
+            check_name("link", &l.name)?;
             if index.insert(l.name.as_str(), i).is_some() {
                 return Err(format!("link `{}` is declared twice", l.name));
             }
@@ -277,6 +295,7 @@ impl<'a> Tree<'a> {
         let (mut joint_child, mut joint_parent) = (Vec::new(), Vec::new());
         let mut joint_names = HashSet::new();
         for (j, joint) in robot.joints.iter().enumerate() {
+            check_name("joint", &joint.name)?;
             if !joint_names.insert(joint.name.as_str()) {
                 return Err(format!("joint `{}` is declared twice", joint.name));
             }

@@ -26,6 +26,7 @@ pub mod recording;
 pub mod replay;
 pub mod staging;
 mod urdf_text;
+pub mod words;
 
 pub use self::arm::{Arm, JointCommand, JointLimit, JointLimits, JointState, Sample};
 pub use self::chain::{Chain, ChainJoint, ChainLink, JointKind, MAX_DOF};

@@ -128,7 +128,15 @@ pub fn temp_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
 /// What is wrong, in words.
 pub fn check_folder_writable(out: &Path) -> Result<(), String> {
     check_folder_exists(out)?;
-    let folder = folder_of(out);
+    check_dir_takes_files(folder_of(out))
+}
+
+/// Checks that the existing folder `folder` takes new files: a temporary file is created in
+/// it and removed at once.
+///
+/// # Errors
+/// What is wrong, in words.
+pub fn check_dir_takes_files(folder: &Path) -> Result<(), String> {
     match tempfile::Builder::new()
         .prefix(".copre-write-check.")
         .tempfile_in(folder)

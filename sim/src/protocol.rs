@@ -554,13 +554,11 @@ pub fn prepare_output_dir(dir: &Path) -> Result<()> {
         source,
     };
     std::fs::create_dir_all(dir).map_err(io)?;
-    let probe = dir.join(".copre-write-probe");
-    std::fs::write(&probe, b"").map_err(io)?;
-    std::fs::remove_file(&probe).map_err(io)?;
     let refuse = |message: String| Error::Protocol {
         path: dir.to_path_buf(),
         message,
     };
+    copre_robot::output::check_dir_takes_files(dir).map_err(refuse)?;
     let mut old = Vec::new();
     for entry in std::fs::read_dir(dir).map_err(io)? {
         let entry = entry.map_err(io)?;

@@ -332,8 +332,10 @@ impl ImportMap {
                     path,
                     "time.rate_hz",
                     format!(
-                        "{hz:e}: expected a rate from {} to {} Hz",
-                        RATE_HZ_RANGE.0, RATE_HZ_RANGE.1
+                        "{}: expected a rate from {} to {} Hz",
+                        copre_robot::words::number(hz, None),
+                        RATE_HZ_RANGE.0,
+                        RATE_HZ_RANGE.1
                     ),
                 ));
             }
@@ -702,7 +704,15 @@ mod tests {
                 "{e}"
             );
         }
-        for rate in ["1e300", "1e-300", "0", "-5", "nan"] {
+        // `-0.0` was shown as `-0e0`.
+        for (rate, shown) in [
+            ("1e300", "1e300:"),
+            ("1e-300", "1e-300:"),
+            ("0", "0:"),
+            ("-0.0", " 0:"),
+            ("-5", "-5:"),
+            ("nan", "NaN:"),
+        ] {
             let p = write(
                 dir.path(),
                 "r.toml",
@@ -712,6 +722,7 @@ mod tests {
             assert!(
                 e.contains("r.toml")
                     && e.contains("`time.rate_hz`")
+                    && e.contains(shown)
                     && e.contains("expected a rate"),
                 "{rate}: {e}"
             );

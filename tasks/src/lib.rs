@@ -138,13 +138,29 @@ pub fn parse_args<P: clap::Parser>() -> P {
     <P as clap::FromArgMatches>::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
 }
 
+/// `text` with its control characters other than newlines and tabs escaped (`\u{1b}`): an
+/// error names the user's files and values, and a file name holding a terminal escape would
+/// otherwise act on the terminal.
+#[must_use]
+pub fn printable(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_control() && c != '\n' && c != '\t' {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
 /// A command's result as the process's exit code, printing the error (code 2 for a
 /// [`UsageError`], 1 otherwise).
 pub fn exit_code(result: anyhow::Result<ExitCode>) -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", printable(&format!("{e:#}")));
             if e.downcast_ref::<UsageError>().is_some() {
                 ExitCode::from(2)
             } else {

@@ -170,11 +170,18 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
         }
     };
 
+    if let Some(name) = meta
+        .joint_names
+        .iter()
+        .find(|n| n.chars().any(char::is_control))
+    {
+        return Err(err(format!(
+            "joint name `{}` has a control character; expected a printable name",
+            name.escape_debug()
+        )));
+    }
     let urdf_text = match scan.channel(ROBOT_DESCRIPTION_TOPIC) {
-        Some(ch) => decode_channel::<StringMsg>(path, ch)?
-            .into_iter()
-            .next()
-            .map(|(_, m)| m.data),
+        Some(ch) => one_description(path, decode_channel::<StringMsg>(path, ch)?)?,
         None => None,
     };
 
@@ -188,6 +195,26 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
         states_before_first_command,
         joint_states_topic: states_topic,
     })
+}
+
+/// The URDF of `/robot_description`: its one message, or several identical ones (a latched
+/// topic republished); refused when two messages hold different URDFs, since which one
+/// describes the arm is then unknown.
+fn one_description(path: &Path, msgs: Vec<(u64, StringMsg)>) -> Result<Option<String>> {
+    let mut texts = msgs.into_iter().map(|(_, m)| m.data).enumerate();
+    let Some((_, first)) = texts.next() else {
+        return Ok(None);
+    };
+    if let Some((i, _)) = texts.find(|(_, t)| *t != first) {
+        return Err(recording_error(
+            path,
+            format!(
+                "`{ROBOT_DESCRIPTION_TOPIC}` message {i} holds another URDF than message 0; \
+                 expected one URDF (one message, or copies of it)"
+            ),
+        ));
+    }
+    Ok(Some(first))
 }
 
 /// Why a message stamped before time zero is refused: copre's times start at 0 (a recording

@@ -4,7 +4,8 @@
 use copre_robot::recording::read_recording;
 
 use crate::recording::{
-    cdr_joint_state, cdr_joint_state_stamped, copre_metadata, recording_error_message, write_raw,
+    cdr_joint_state, cdr_joint_state_stamped, cdr_string, copre_metadata, recording_error_message,
+    write_raw,
 };
 
 /// Three states of the two joints of [`copre_metadata`] at 0, 10 and 20 ms, the second
@@ -67,6 +68,71 @@ fn a_negative_stamp_is_refused_naming_the_message() {
         "stamped -0.5 s",
         "expected a time at or after 0",
     ] {
+        assert!(e.contains(want), "{want:?} missing in: {e}");
+    }
+}
+
+/// Regression: a second `/robot_description` message with another URDF was ignored (the first
+/// won without a word), so a check against the URDF could use the wrong arm's. Two different
+/// URDFs are refused naming the message; copies of one (a latched topic) are read.
+#[test]
+fn two_different_robot_descriptions_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("two.mcap");
+    let (p, v, e) = ([0.1, 0.2], [0.0, 0.0], [1.0, 2.0]);
+    let names = ["a", "b"];
+    let write = |second: &str| {
+        write_raw(
+            &path,
+            &[
+                ("/robot_description", 0, cdr_string("<robot name=\"x\"/>")),
+                ("/robot_description", 0, cdr_string(second)),
+                ("/joint_states", 0, cdr_joint_state(0, &names, &p, &v, &e)),
+                (
+                    "/joint_states",
+                    10_000_000,
+                    cdr_joint_state(10_000_000, &names, &p, &v, &e),
+                ),
+            ],
+            Some(copre_metadata()),
+        )
+    };
+    write("<robot name=\"y\"/>");
+    let e = recording_error_message(read_recording(&path));
+    for want in [
+        "two.mcap",
+        "`/robot_description` message 1 holds another URDF than message 0",
+        "expected one URDF",
+    ] {
+        assert!(e.contains(want), "{want:?} missing in: {e}");
+    }
+    write("<robot name=\"x\"/>");
+    let rec = read_recording(&path).unwrap();
+    assert_eq!(rec.urdf_text.as_deref(), Some("<robot name=\"x\"/>"));
+}
+
+/// Regression: a recording whose joint names held a control character (a terminal escape)
+/// was read, and `log info` printed it raw. It is refused, the name shown escaped.
+#[test]
+fn a_joint_name_with_a_control_character_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("esc.mcap");
+    let (p, v, e) = ([0.1, 0.2], [0.0, 0.0], [1.0, 2.0]);
+    let names = ["a\u{1b}[2J", "b"];
+    write_raw(
+        &path,
+        &[
+            ("/joint_states", 0, cdr_joint_state(0, &names, &p, &v, &e)),
+            (
+                "/joint_states",
+                10_000_000,
+                cdr_joint_state(10_000_000, &names, &p, &v, &e),
+            ),
+        ],
+        None,
+    );
+    let e = recording_error_message(read_recording(&path));
+    for want in ["esc.mcap", r"joint name `a\u{1b}[2J`", "control character"] {
         assert!(e.contains(want), "{want:?} missing in: {e}");
     }
 }

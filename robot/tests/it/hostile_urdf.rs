@@ -187,3 +187,50 @@ fn a_urdf_nested_30000_deep_is_refused_without_overflowing() {
         "{e:?}"
     );
 }
+
+/// Regression: a joint or link name with a control character (here a tab and a newline, as
+/// XML character references; XML forbids the terminal escape itself) loaded, and every message naming the part then
+/// carried it to the user's terminal. Such a name is refused, shown escaped.
+#[test]
+fn a_name_with_a_control_character_is_refused_escaped() {
+    let good = arm(GOOD_INERTIAL, GOOD_LIMIT);
+    for (from, to, shown) in [
+        (
+            r#"joint name="j2""#,
+            r#"joint name="j2&#9;x""#,
+            r"joint name `j2\tx`",
+        ),
+        (
+            r#"link name="b""#,
+            r#"link name="b&#10;x""#,
+            r"link name `b\nx`",
+        ),
+    ] {
+        let text = good.replace(from, to);
+        assert_ne!(text, good);
+        let e = load(&text).unwrap_err().to_string();
+        assert!(
+            e.contains(shown) && e.contains("control character"),
+            "{shown:?} missing in: {e}"
+        );
+    }
+}
+
+/// Regression: a value the parser cannot read came out as its bare message ("custom: invalid
+/// float literal"), naming no line, element or attribute. The attribute is now named with its
+/// line and value.
+#[test]
+fn an_unreadable_number_is_named_with_its_line_and_attribute() {
+    let text = arm(
+        GOOD_INERTIAL,
+        r#"<limit lower="-1" upper="one" effort="1" velocity="1"/>"#,
+    );
+    let e = load(&text).unwrap_err().to_string();
+    for want in [
+        "arm.urdf",
+        "line 6: <limit> attribute `upper` is `one`; expected a number",
+    ] {
+        assert!(e.contains(want), "{want:?} missing in: {e}");
+    }
+    assert!(!e.contains("custom:"), "{e}");
+}

@@ -561,8 +561,18 @@ pub(crate) fn cdr_joint_state_stamped(
     b
 }
 
+/// A little-endian CDR `std_msgs/msg/String`.
+pub(crate) fn cdr_string(text: &str) -> Vec<u8> {
+    let mut b = vec![0u8, 1, 0, 0];
+    b.extend_from_slice(&(text.len() as u32 + 1).to_le_bytes());
+    b.extend_from_slice(text.as_bytes());
+    b.push(0);
+    b
+}
+
 /// Writes `/joint_states`-like messages `(topic, log_time_ns, cdr)` with the mcap crate, as
-/// another tool would, optionally with copre metadata.
+/// another tool would, optionally with copre metadata; `/robot_description` messages are
+/// `std_msgs/msg/String` ([`cdr_string`]).
 pub(crate) fn write_raw(
     path: &Path,
     messages: &[RawMessage],
@@ -588,11 +598,18 @@ pub(crate) fn write_raw(
             JOINT_STATE_SCHEMA.as_bytes(),
         )
         .unwrap();
+    let string_schema = w
+        .add_schema("std_msgs/msg/String", "ros2msg", b"string data\n")
+        .unwrap();
     let mut channels = BTreeMap::new();
     for (i, (topic, t, data)) in messages.iter().enumerate() {
         let ch = *channels.entry(topic.to_string()).or_insert_with(|| {
-            w.add_channel(schema, topic, "cdr", &BTreeMap::new())
-                .unwrap()
+            let s = if *topic == "/robot_description" {
+                string_schema
+            } else {
+                schema
+            };
+            w.add_channel(s, topic, "cdr", &BTreeMap::new()).unwrap()
         });
         let header = mcap::records::MessageHeader {
             channel_id: ch,

@@ -757,3 +757,15 @@ fn calibration_runs_unlike_the_training_runs_are_warned_of() {
         "{quiet}"
     );
 }
+
+/// Regression: a file name with a terminal escape was printed raw in the error, where it acts
+/// on the user's terminal. Errors show control characters escaped.
+#[test]
+fn a_file_name_with_a_control_character_is_shown_escaped() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("a\u{1b}[2Jb.mcap");
+    std::fs::write(&path, b"not a recording").unwrap();
+    refused(&["log", "info", s(&path)], &[r"a\u{1b}[2Jb.mcap"]);
+    let out = copre(&["log", "info", s(&path)]);
+    assert!(!out.stderr.contains(&0x1b), "a raw escape in the error");
+}

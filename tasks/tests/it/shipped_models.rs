@@ -100,7 +100,8 @@ fn the_shipped_g1_model_is_quiet_without_contact_and_detects_3_5_n() {
 
 /// A driver that stopped updating — q, q̇ and τ unchanged for 1.9 s while time and the commands
 /// went on — raised two false contacts and no fault with the shipped ARX model (τ frozen alone
-/// raised one). Now `copre detect` reports a fault within 0.5 s of the freeze and no contact.
+/// raised one). Now `copre detect` reports a fault within 0.5 s of the freeze and no contact;
+/// so does a one-sample torque spike.
 #[test]
 fn a_frozen_signal_is_a_fault_within_half_a_second_not_a_contact() {
     use copre_robot::recording::{RecordingWriter, read_recording};
@@ -179,4 +180,37 @@ fn a_frozen_signal_is_a_fault_within_half_a_second_not_a_contact() {
             assert!(out.contains("retracted "), "{out}");
         }
     }
+    // A one-sample spike of the torque reading, +15 N·m on joint 5 (rated 10 N·m) during the
+    // motion: a jump no motor makes in one sample, a fault and never a contact.
+    let out_path = dir.path().join("spike.mcap");
+    let mut w = RecordingWriter::create(&out_path, &rec.meta, rec.urdf_text.as_deref()).unwrap();
+    let spike_at = rec
+        .samples
+        .iter()
+        .position(|s| s.state.t_secs >= 3.0)
+        .unwrap();
+    let mut last_cmd = None;
+    for (i, s) in rec.samples.iter().enumerate() {
+        let mut state = s.state.clone();
+        if i == spike_at {
+            state.tau_nm[4] += 15.0;
+        }
+        if last_cmd.as_ref() != Some(&s.command) {
+            w.write_command(state.t_secs, &s.command).unwrap();
+            last_cmd = Some(s.command.clone());
+        }
+        w.write_state(&state).unwrap();
+    }
+    w.finish().unwrap();
+    let out = copre_ok(&[
+        "detect",
+        "--model",
+        "models/arx-copre",
+        out_path.to_str().unwrap(),
+    ]);
+    assert!(out.contains("0 contact event(s)"), "{out}");
+    assert!(
+        out.contains("joint 5's torque step over one sample (N·m) reads"),
+        "{out}"
+    );
 }

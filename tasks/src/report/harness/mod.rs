@@ -204,6 +204,40 @@ fn trial_of(dir: &Path, e: &ManifestEntry) -> anyhow::Result<ContactTrial> {
     })
 }
 
+/// Checks that every run has the robot's joints and the first training run's sample rate:
+/// a recording of another arm or rate in a `--data` folder would otherwise be scored with
+/// windows and a threshold that do not fit it.
+fn check_runs_alike<'a>(
+    chain: &Chain,
+    first: &RunData,
+    runs: impl Iterator<Item = &'a RunData>,
+) -> anyhow::Result<()> {
+    let period = first.meta.sample_period_secs;
+    for r in runs {
+        if r.meta.joint_names != chain.joint_names() {
+            return Err(crate::usage(anyhow::anyhow!(
+                "{}: joints {}; expected the robot's {}",
+                r.path.display(),
+                r.meta.joint_names.join(", "),
+                chain.joint_names().join(", ")
+            )));
+        }
+        let p = r.meta.sample_period_secs;
+        let ratio = p / period;
+        if !(ratio.is_finite() && (ratio - 1.0).abs() <= copre_detector::rate::RATE_TOLERANCE) {
+            return Err(crate::usage(anyhow::anyhow!(
+                "{}: sampled at {:.2} Hz, the training run {} at {:.2} Hz; expected one rate \
+                 across the folder (the models' windows are in samples of that rate)",
+                r.path.display(),
+                1.0 / p,
+                first.path.display(),
+                1.0 / period
+            )));
+        }
+    }
+    Ok(())
+}
+
 impl Dataset {
     /// Reads the protocol in `dir` and the runs beyond it that `extra` lists (manifest entries
     /// of files in `dir`): the unseen-speed trials, the payload-change runs, the link-contact
@@ -379,6 +413,11 @@ impl Dataset {
             )));
         }
         let chain = copre_sim::sim_arm::nominal_chain(robot)?;
+        check_runs_alike(
+            &chain,
+            &train[0],
+            train.iter().chain(&validation).chain(eval.values()),
+        )?;
         Ok(Self {
             dir: dir.to_path_buf(),
             robot,
@@ -593,4 +632,59 @@ pub fn run_variants(
         results.push(r);
     }
     Ok((results, train_secs, eval_secs))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use copre_robot::recording::RecordingMeta;
+
+    fn run(name: &str, joints: &[String], period: f64) -> RunData {
+        RunData {
+            path: PathBuf::from(name),
+            kind: None,
+            meta: RecordingMeta {
+                robot: "arx-l5".into(),
+                joint_names: joints.to_vec(),
+                sample_period_secs: period,
+                producer: "test".into(),
+                extra: BTreeMap::new(),
+            },
+            urdf_text: None,
+            samples: Vec::new(),
+            bad_intervals: Vec::new(),
+        }
+    }
+
+    /// Regression: `benchmark --data` scored a recording of other joints or another rate
+    /// among the protocol's runs with the models' windows and thresholds; it is refused naming
+    /// the file and what was expected.
+    #[test]
+    fn a_run_of_other_joints_or_rate_is_refused() {
+        let chain = copre_sim::sim_arm::nominal_chain(RobotKind::Arx).unwrap();
+        let names = chain.joint_names();
+        let first = run("train.mcap", &names, 0.032);
+        let same = run("cal.mcap", &names, 0.0325);
+        check_runs_alike(&chain, &first, [&first, &same].into_iter()).unwrap();
+        let fast = run("fast.mcap", &names, 0.01);
+        let e = check_runs_alike(&chain, &first, [&same, &fast].into_iter())
+            .unwrap_err()
+            .to_string();
+        for want in ["fast.mcap", "100.00 Hz", "train.mcap", "31.25 Hz"] {
+            assert!(e.contains(want), "{want:?} missing in: {e}");
+        }
+        let mut other = names.clone();
+        other.swap(0, 1);
+        let e = check_runs_alike(
+            &chain,
+            &first,
+            [&run("swap.mcap", &other, 0.032)].into_iter(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("swap.mcap") && e.contains("expected the robot's"),
+            "{e}"
+        );
+    }
 }
