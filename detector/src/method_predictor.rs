@@ -248,7 +248,16 @@ impl Architecture {
         if spec != window {
             return Err(Error::InvalidConfig {
                 field: "window",
-                message: format!("{window:?} disagrees with the architecture's {spec:?}"),
+                message: format!(
+                    "history {}, horizon {}, state_exclusion {}: expected the architecture's \
+                     history {}, horizon {}, state_exclusion {}",
+                    window.history,
+                    window.horizon,
+                    window.state_exclusion,
+                    spec.history,
+                    spec.horizon,
+                    spec.state_exclusion
+                ),
             });
         }
         for (field, got, want) in sizes {

@@ -56,8 +56,14 @@ impl Payload {
         let reach = self.com().norm();
         if !(reach.is_finite() && reach <= max_reach_m) {
             return Some(format!(
-                "com_in_tip_m is {:?}, expected a centre of mass within {max_reach_m} m of the tip",
+                "com_in_tip_m is [{}] ({} m from the tip), expected a centre of mass within \
+                 {max_reach_m} m of the tip",
                 self.com_in_tip_m
+                    .iter()
+                    .map(|x| crate::words::number(*x, None))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                crate::words::number(reach, Some(3))
             ));
         }
         None

@@ -104,7 +104,7 @@ fn the_shipped_g1_model_is_quiet_without_contact_and_detects_3_5_n() {
 /// so does a one-sample torque spike.
 #[test]
 fn a_frozen_signal_is_a_fault_within_half_a_second_not_a_contact() {
-    use copre_robot::recording::{RecordingWriter, read_recording};
+    use copre_robot::recording::read_recording;
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("fresh");
     copre_ok(&[
@@ -129,8 +129,6 @@ fn a_frozen_signal_is_a_fault_within_half_a_second_not_a_contact() {
         let out_path = dir
             .path()
             .join(format!("frozen_{frozen_tau_only}_{offset_nm}.mcap"));
-        let mut w =
-            RecordingWriter::create(&out_path, &rec.meta, rec.urdf_text.as_deref()).unwrap();
         // Freeze from the push's start (2.3 s), while the commands move, for 1.9 s.
         let (t0, t1) = (2.3, 4.2);
         let held = rec
@@ -142,9 +140,7 @@ fn a_frozen_signal_is_a_fault_within_half_a_second_not_a_contact() {
             .clone();
         let mut held = held;
         held.tau_nm[1] += offset_nm;
-        let mut last_cmd = None;
-        for s in &rec.samples {
-            let mut state = s.state.clone();
+        rewrite(&rec, &out_path, |_, state| {
             if (t0..t1).contains(&state.t_secs) {
                 state.tau_nm.clone_from(&held.tau_nm);
                 if !frozen_tau_only {
@@ -152,13 +148,7 @@ fn a_frozen_signal_is_a_fault_within_half_a_second_not_a_contact() {
                     state.qd_rad_s.clone_from(&held.qd_rad_s);
                 }
             }
-            if last_cmd.as_ref() != Some(&s.command) {
-                w.write_command(state.t_secs, &s.command).unwrap();
-                last_cmd = Some(s.command.clone());
-            }
-            w.write_state(&state).unwrap();
-        }
-        w.finish().unwrap();
+        });
         let out = copre_ok(&[
             "detect",
             "--model",
@@ -183,25 +173,16 @@ fn a_frozen_signal_is_a_fault_within_half_a_second_not_a_contact() {
     // A one-sample spike of the torque reading, +15 N·m on joint 5 (rated 10 N·m) during the
     // motion: a jump no motor makes in one sample, a fault and never a contact.
     let out_path = dir.path().join("spike.mcap");
-    let mut w = RecordingWriter::create(&out_path, &rec.meta, rec.urdf_text.as_deref()).unwrap();
     let spike_at = rec
         .samples
         .iter()
         .position(|s| s.state.t_secs >= 3.0)
         .unwrap();
-    let mut last_cmd = None;
-    for (i, s) in rec.samples.iter().enumerate() {
-        let mut state = s.state.clone();
+    rewrite(&rec, &out_path, |i, state| {
         if i == spike_at {
             state.tau_nm[4] += 15.0;
         }
-        if last_cmd.as_ref() != Some(&s.command) {
-            w.write_command(state.t_secs, &s.command).unwrap();
-            last_cmd = Some(s.command.clone());
-        }
-        w.write_state(&state).unwrap();
-    }
-    w.finish().unwrap();
+    });
     let out = copre_ok(&[
         "detect",
         "--model",
@@ -213,4 +194,27 @@ fn a_frozen_signal_is_a_fault_within_half_a_second_not_a_contact() {
         out.contains("joint 5's torque step over one sample (N·m) reads"),
         "{out}"
     );
+}
+
+/// Writes `rec` to `path` with each sample's state edited by `edit(index, state)`, the
+/// commands as recorded.
+fn rewrite(
+    rec: &copre_robot::recording::Recording,
+    path: &Path,
+    edit: impl Fn(usize, &mut copre_robot::JointState),
+) {
+    let mut w =
+        copre_robot::recording::RecordingWriter::create(path, &rec.meta, rec.urdf_text.as_deref())
+            .unwrap();
+    let mut last_cmd = None;
+    for (i, s) in rec.samples.iter().enumerate() {
+        let mut state = s.state.clone();
+        edit(i, &mut state);
+        if last_cmd.as_ref() != Some(&s.command) {
+            w.write_command(state.t_secs, &s.command).unwrap();
+            last_cmd = Some(s.command.clone());
+        }
+        w.write_state(&state).unwrap();
+    }
+    w.finish().unwrap();
 }
