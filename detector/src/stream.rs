@@ -76,7 +76,8 @@ pub enum FaultKind {
     },
     /// A reading outside what the arm can do: beyond twice the joint's URDF limit (position
     /// by more than 0.5 rad, velocity, effort), a position step faster than that speed, or a
-    /// torque step over one sample larger than the effort limit.
+    /// torque step over one sample larger than the effort limit; or a command no controller
+    /// of the arm sends (a position or speed beyond those bounds, a negative gain).
     OutOfRange {
         /// The joint (0-based).
         joint: usize,
@@ -113,6 +114,12 @@ pub enum RangeSignal {
     Torque,
     /// The torque's change over one sample, N·m.
     TorqueStep,
+    /// The commanded position, rad.
+    CommandPosition,
+    /// The commanded velocity, rad/s.
+    CommandVelocity,
+    /// A command gain (kp, N·m/rad, or kd, N·m·s/rad): a negative gain is no controller's.
+    Gain,
 }
 
 impl std::fmt::Display for RangeSignal {
@@ -126,6 +133,9 @@ impl std::fmt::Display for RangeSignal {
             }
             Self::Torque => "torque (N·m)",
             Self::TorqueStep => "torque step over one sample (N·m)",
+            Self::CommandPosition => "commanded position (rad)",
+            Self::CommandVelocity => "commanded velocity (rad/s)",
+            Self::Gain => "command gain kp or kd",
         })
     }
 }
@@ -475,6 +485,26 @@ impl Ranges {
             }
             if st.tau_nm[j].abs() > self.torque[j] {
                 return Some(out(RangeSignal::Torque, st.tau_nm[j], self.torque[j]));
+            }
+            // The command: what no controller of this arm sends.
+            let c = &s.command;
+            if let Some(&q) = c.q_rad.get(j)
+                && !(lo..=hi).contains(&q)
+            {
+                let bound = if q < lo { lo } else { hi };
+                return Some(out(RangeSignal::CommandPosition, q, bound));
+            }
+            if let Some(&v) = c.qd_rad_s.get(j)
+                && v.abs() > self.velocity[j]
+            {
+                return Some(out(RangeSignal::CommandVelocity, v, self.velocity[j]));
+            }
+            if let Some(&g) = [c.kp.get(j), c.kd.get(j)]
+                .into_iter()
+                .flatten()
+                .find(|g| **g < 0.0)
+            {
+                return Some(out(RangeSignal::Gain, g, 0.0));
             }
             if let Some(p) = prev {
                 let dt = st.t_secs - p.state.t_secs;
@@ -1267,6 +1297,19 @@ mod tests {
             Some(RangeSignal::TorqueStep)
         );
         assert_eq!(check(&|s| s.state.tau_nm[1] = 2.5), None);
+        // Commands no controller of the arm sends: 10 rad, 1e6 rad/s, a negative gain.
+        assert_eq!(
+            signal(check(&|s| s.command.q_rad[0] = 10.0)),
+            Some(RangeSignal::CommandPosition)
+        );
+        assert_eq!(
+            signal(check(&|s| s.command.qd_rad_s[1] = 1e6)),
+            Some(RangeSignal::CommandVelocity)
+        );
+        assert_eq!(
+            signal(check(&|s| s.command.kp[1] = -5.0)),
+            Some(RangeSignal::Gain)
+        );
         assert_eq!(
             signal(check(&|s| s.state.qd_rad_s[1] = -6.0)),
             Some(RangeSignal::Velocity)

@@ -707,7 +707,8 @@ fn record_one(
 ///
 /// # Errors
 /// [`Error::Io`] if the folder cannot be prepared or the manifest written; any run's failure
-/// (the manifest is then not written).
+/// (the manifest is then not written). An interrupt handler that calls
+/// [`copre_robot::staging::remove_staged`] while it records removes the folder.
 pub fn record(
     config: &RecordConfig,
     dir: &Path,
@@ -715,6 +716,9 @@ pub fn record(
 ) -> Result<Manifest> {
     config.realism.validate()?;
     prepare_output_dir(dir)?;
+    // Until its manifest is written the folder is unfinished: an interrupt removes it whole
+    // (`copre train` would otherwise read the recordings it holds as a finished set).
+    let staged = copre_robot::staging::Staged::new(dir);
     let robot = config.robot;
     let stacks = paper_stacks(config.scene.gravity_m_s2, config.scene.table_friction)?;
     let runs = plan_with_runs_seed(robot, config.profile, config.seed, config.runs_seed);
@@ -784,6 +788,7 @@ pub fn record(
         realism: Some(config.realism),
     };
     write_manifest(dir, &manifest)?;
+    drop(staged);
     Ok(manifest)
 }
 

@@ -926,8 +926,15 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
             ),
         ));
     }
+    // NEXT and the joint-space scores estimate no force at the tool: say so, not (0, 0, 0) N.
+    let estimates_force = outs.iter().any(|o| o.force_world_n.is_some());
     for e in &events {
         let f = e.force_n;
+        let force = if estimates_force {
+            format!("f̂ at the peak ({:.2}, {:.2}, {:.2}) N", f[0], f[1], f[2])
+        } else {
+            "no f̂ (this method scores joint torques, not a force at the tool)".to_owned()
+        };
         let link = likely_link_at(&artifact, &chain, &run.samples, e.start_secs)
             .map(|l| {
                 let (what, at) = if l.body + 1 == chain.dof() {
@@ -954,16 +961,13 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
         lines.push((
             e.start_secs,
             format!(
-                "contact {:.3} s – {:.3} s ({:.2} s): peak score {} = {:.2} × γ, f̂ at the peak \
-                 ({:.2}, {:.2}, {:.2}) N{link}{merged}",
+                "contact {:.3} s – {:.3} s ({:.2} s): peak score {} = {:.2} × γ, \
+                 {force}{link}{merged}",
                 e.start_secs,
                 e.end_secs,
                 e.end_secs - e.start_secs,
                 with_unit(e.peak_normalized * gamma, 3, unit),
                 e.peak_normalized,
-                f[0],
-                f[1],
-                f[2]
             ),
         ));
     }

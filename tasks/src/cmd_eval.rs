@@ -93,7 +93,8 @@ struct EvalJson {
     events: usize,
     label_blips: usize,
     events_shorter_than_k: usize,
-    event_recall: copre_detector::metrics::RecallCi,
+    /// `null` without labelled events (no recall to give, not a recall of 0).
+    event_recall: Option<copre_detector::metrics::RecallCi>,
     latency_ms: Summary,
     fa_t: f64,
     label_free_secs: f64,
@@ -183,10 +184,12 @@ pub fn evaluate_labelled(
     );
     let w = copre_detector::calibrate::sample_weights(&series.t_secs);
     let t0 = series.t_secs.first().copied().unwrap_or(0.0);
+    // `+ 0.0`: an empty sum is -0.0, printed "-0.0 s".
     let label_free_secs: f64 = (0..series.t_secs.len())
         .filter(|&i| series.t_secs[i] >= t0 + rule.skip_secs && monitored(0, i))
         .map(|i| w[i])
-        .sum();
+        .sum::<f64>()
+        + 0.0;
     let label_free = (0..series.t_secs.len()).map(|i| monitored(0, i)).collect();
     LabelledRun {
         events,
@@ -380,7 +383,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             events: outcomes.len(),
             label_blips: blips,
             events_shorter_than_k: short,
-            event_recall: recall,
+            event_recall: (!outcomes.is_empty()).then_some(recall),
             latency_ms: latency,
             fa_t,
             label_free_secs: free_secs,

@@ -285,6 +285,10 @@ fn cell(
     Ok(v)
 }
 
+/// The longest line of a CSV log copre reads, bytes: a row of 16 joints' signals and commands
+/// in full precision is about 2 kB.
+const MAX_CSV_LINE_BYTES: u64 = 1 << 20;
+
 /// Reads `path`'s rows (`n` joints) into `out`. `prev` is the last row read before, perhaps of
 /// an earlier file: times must go on increasing from it.
 fn read_file(
@@ -294,13 +298,20 @@ fn read_file(
     out: &mut Vec<Row>,
     prev: &mut Option<Previous>,
 ) -> anyhow::Result<()> {
+    // Bounded as a recording is (a CSV of hours of a 7-joint arm at 500 Hz is a few GB), and
+    // by its line length: a device or a binary file is not read into memory as one row.
+    let file = copre_robot::input::open_text_stream(
+        path,
+        copre_robot::input::MAX_RECORDING_BYTES,
+        MAX_CSV_LINE_BYTES,
+        "CSV log",
+    )
+    .map_err(|e| usage(anyhow!(e)))?;
     let mut reader = csv::ReaderBuilder::new()
         .delimiter(m.delimiter)
         .has_headers(m.header)
         .flexible(true)
-        .from_path(path)
-        .with_context(|| format!("reading {}", path.display()))
-        .map_err(usage)?;
+        .from_reader(file);
     let header = if m.header {
         Some(
             reader

@@ -14,7 +14,7 @@
 //! position offset (a joint's zero holds for its command too); q̇ and τ offsets are reading
 //! biases and do not apply to the commands.
 //!
-//! Every sign is exactly 1 or −1; scales are finite and non-zero; offsets finite.
+//! Every sign is exactly 1 or −1; scales are finite and positive (a sign goes in `sign`); offsets finite.
 
 use std::path::Path;
 
@@ -477,12 +477,18 @@ impl ImportMap {
                 .iter()
                 .flatten()
                 .enumerate()
-                .find(|(_, x)| !x.is_finite() || **x == 0.0)
+                .find(|(_, x)| !(x.is_finite() && **x > 0.0))
             {
+                // A negative scale would flip the signal behind `sign`'s back (and past the
+                // check that `[joints]` and `[signals]` signs agree).
                 return Err(map_error(
                     path,
                     field,
-                    format!("joint {}: {bad}: expected a finite non-zero number", j + 1),
+                    format!(
+                        "joint {}: {}: expected a finite positive number (a sign goes in `sign`)",
+                        j + 1,
+                        copre_robot::words::number(*bad, None)
+                    ),
                 ));
             }
             Ok(())
@@ -636,6 +642,25 @@ mod tests {
         );
         let e = ImportMap::read(&typo).unwrap_err().to_string();
         assert!(e.contains("t.toml") && e.contains("signs"), "{e}");
+    }
+
+    /// Outside hostile pass (P18): a negative scale flipped a signal past the sign checks.
+    #[test]
+    fn a_negative_scale_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(
+            dir.path(),
+            "n.toml",
+            &format!("{BASE}[signals.tau]\nscale = [1, -2]\n"),
+        );
+        let mut m = ImportMap::read(&p).unwrap();
+        let e = m.check_joints(&p, 2).unwrap_err().to_string();
+        assert!(
+            e.contains("`signals.tau.scale`")
+                && e.contains("joint 2: -2")
+                && e.contains("a sign goes in `sign`"),
+            "{e}"
+        );
     }
 
     /// `[signals.tau]` overrides nothing silently: it fills the torque's transform, `[joints]`

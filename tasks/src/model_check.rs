@@ -448,6 +448,18 @@ fn write_load(s: &mut String, p: &PayloadFit, names: &[String]) {
         "  with the map's torque gains (check the map on logs without the load first): {}",
         gains.join(", ")
     );
+    if p.mass_kg <= 0.0 || p.mass_kg <= 2.0 * p.mass_se_kg {
+        // A negative or insignificant mass is no load: `--payload` refuses it, and a user
+        // should not add what the data do not show.
+        let why = if p.mass_kg <= 0.0 {
+            "negative (too little slow motion in the logs to fit one)"
+        } else {
+            "within two standard errors of zero (no load at the tool, or too little slow \
+             motion to tell)"
+        };
+        let _ = writeln!(s, "  no load to add: the fitted mass is {why}");
+        return;
+    }
     let _ = writeln!(
         s,
         "  to add it to a model: `--payload {:.4},{:.1},{:.1},{:.1}` on copre train (or \

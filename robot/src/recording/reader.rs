@@ -125,6 +125,7 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
     // Commands, sorted by time (stable: of equal times the last written wins).
     let (mut commands, command_source) = read_commands(path, &scan, &joint_names)?;
     commands.sort_by_key(|(t, _)| *t);
+    check_one_clock(path, &states, &commands)?;
 
     let mut samples = Vec::with_capacity(states.len());
     let mut states_before_first_command = 0;
@@ -196,6 +197,44 @@ pub fn read_recording(path: &Path) -> Result<Recording> {
         joint_states_topic: states_topic,
     })
 }
+
+/// Refuses states and commands whose times do not overlap at all: every state after the last
+/// command or before the first, by more than [`CLOCK_SLACK_NS`]. Such a file stamps the two on
+/// different clocks (wall-clock states against commands from 0), and each state would be
+/// paired with a command it never followed.
+fn check_one_clock(
+    path: &Path,
+    states: &[(i64, JointState)],
+    commands: &[(i64, JointCommand)],
+) -> Result<()> {
+    let (Some(s0), Some(s1), Some(c0), Some(c1)) = (
+        states.iter().map(|(t, _)| *t).min(),
+        states.iter().map(|(t, _)| *t).max(),
+        commands.first().map(|(t, _)| *t),
+        commands.last().map(|(t, _)| *t),
+    ) else {
+        return Ok(());
+    };
+    if s0 > c1.saturating_add(CLOCK_SLACK_NS) || s1.saturating_add(CLOCK_SLACK_NS) < c0 {
+        return Err(recording_error(
+            path,
+            format!(
+                "the joint states span {} – {} s and the commands {} – {} s: they do not \
+                 overlap, so they are stamped on different clocks; expected both on one clock \
+                 (re-export with the same time base)",
+                t_secs_from_ns(s0),
+                t_secs_from_ns(s1),
+                t_secs_from_ns(c0),
+                t_secs_from_ns(c1)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// How far the states may lie beyond the commands' time span before [`check_one_clock`] calls
+/// them another clock's, ns.
+const CLOCK_SLACK_NS: i64 = 1_000_000_000;
 
 /// The URDF of `/robot_description`: its one message, or several identical ones (a latched
 /// topic republished); refused when two messages hold different URDFs, since which one

@@ -222,7 +222,7 @@ fn scan_bytes(bytes: &[u8], keep: impl Fn(&ChannelInfo) -> bool) -> Result<Scan,
     Ok(scan)
 }
 
-/// Decodes every kept message of `ch` as `M`, with its log time.
+/// Decodes every kept message of `ch` as `M`, with its log time, in log-time order.
 ///
 /// # Errors
 /// The channel is not `M` in CDR, or a message does not decode; the message names the topic,
@@ -244,7 +244,8 @@ pub(crate) fn decode_channel<M: Ros2Message>(
             ),
         ));
     }
-    ch.messages
+    let mut decoded = ch
+        .messages
         .iter()
         .enumerate()
         .map(|(i, m)| {
@@ -262,7 +263,11 @@ pub(crate) fn decode_channel<M: Ros2Message>(
                     )
                 })
         })
-        .collect()
+        .collect::<Result<Vec<_>>>()?;
+    // MCAP lets a writer store messages out of log-time order (readers are to order them);
+    // stable, so messages of one log time keep their file order.
+    decoded.sort_by_key(|(t, _)| *t);
+    Ok(decoded)
 }
 
 /// The time of a stamped message: its header stamp, or its log time when the stamp is zero

@@ -136,3 +136,65 @@ fn a_joint_name_with_a_control_character_is_refused() {
         assert!(e.contains(want), "{want:?} missing in: {e}");
     }
 }
+
+/// Regression: messages stored out of log-time order (MCAP allows it) were read in file order,
+/// so `detect` printed fault ranges that ran backwards. They are read in log-time order.
+#[test]
+fn messages_out_of_log_time_order_are_read_in_time_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("unsorted.mcap");
+    let (p, v, e) = ([0.1, 0.2], [0.0, 0.0], [1.0, 2.0]);
+    let names = ["a", "b"];
+    let at = |ms: u64| {
+        (
+            "/joint_states",
+            ms * 1_000_000,
+            cdr_joint_state(ms * 1_000_000, &names, &p, &v, &e),
+        )
+    };
+    write_raw(
+        &path,
+        &[at(20), at(0), at(10), at(30)],
+        Some(copre_metadata()),
+    );
+    let rec = read_recording(&path).unwrap();
+    let times: Vec<f64> = rec.samples.iter().map(|s| s.state.t_secs).collect();
+    assert_eq!(times, [0.0, 0.01, 0.02, 0.03]);
+    assert!(
+        rec.timing.non_monotonic.is_empty(),
+        "{:?}",
+        rec.timing.non_monotonic
+    );
+}
+
+/// Regression: states stamped in wall-clock time against commands stamped from 0 were paired
+/// with the last command and scored ("contact at 1700000000.772 s"). Times of states and
+/// commands that do not overlap at all are refused as two clocks.
+#[test]
+fn states_and_commands_on_two_clocks_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("clocks.mcap");
+    let (p, v, e) = ([0.1, 0.2], [0.0, 0.0], [1.0, 2.0]);
+    let names = ["a", "b"];
+    let wall = 1_700_000_000_000_000_000u64;
+    let mut msgs = Vec::new();
+    for k in 0..5u64 {
+        let t = k * 10_000_000;
+        msgs.push(("/joint_commands", t, cdr_joint_state(t, &names, &p, &v, &e)));
+        msgs.push((
+            "/joint_states",
+            t,
+            cdr_joint_state(wall + t, &names, &p, &v, &e),
+        ));
+    }
+    write_raw(&path, &msgs, Some(copre_metadata()));
+    let err = recording_error_message(read_recording(&path));
+    for want in [
+        "clocks.mcap",
+        "do not overlap",
+        "different clocks",
+        "1700000000",
+    ] {
+        assert!(err.contains(want), "{want:?} missing in: {err}");
+    }
+}

@@ -510,8 +510,9 @@ fn partials(dir: &Path) -> Vec<PathBuf> {
 }
 
 /// Regression: Ctrl-C during `copre sim record` (or `import csv`) left the hidden
-/// `.NAME.*.partial` file of the recording being written. The binaries' interrupt handler now
-/// removes it and exits with 130.
+/// `.NAME.*.partial` file of the recording being written, and then the finished recordings
+/// without their manifest. The binaries' interrupt handler now removes the folder and exits
+/// with 130.
 #[test]
 fn ctrl_c_removes_the_recording_being_written() {
     let dir = tempfile::tempdir().unwrap();
@@ -556,6 +557,9 @@ fn ctrl_c_removes_the_recording_being_written() {
     assert_eq!(result.status.code(), Some(130), "{stderr}");
     assert!(stderr.contains("interrupted: removed"), "{stderr}");
     assert_eq!(partials(&out), Vec::<PathBuf>::new(), "{stderr}");
+    // The unfinished folder goes whole: its finished recordings without a manifest were read
+    // by `copre train` as a finished set (outside hostile pass, P2).
+    assert!(!out.exists(), "the unfinished folder is left: {stderr}");
 }
 
 /// The second hostile run's findings on outputs (H01, H02, H03): `train --out` the data

@@ -759,3 +759,25 @@ fn check_finds_a_flipped_torque_sign_and_a_scale_error() {
         text(&o)
     );
 }
+
+/// Regression: `/dev/zero` (or a huge binary file) given as a CSV was read as one endless row
+/// until the process ran out of memory (killed, no message). A line longer than a log's rows
+/// can be is refused, naming the file.
+#[test]
+fn a_device_without_line_breaks_is_refused_not_read_into_memory() {
+    let dir = tempfile::tempdir().expect("test set-up");
+    let map =
+        std::fs::read_to_string(root().join("examples/import/arm_map.toml")).expect("test set-up");
+    let map_path = dir.path().join("map.toml");
+    std::fs::write(&map_path, map).expect("test set-up");
+    let out = dir.path().join("written.mcap");
+    let o = import(
+        map_path.to_str().expect("test set-up"),
+        &["/dev/zero"],
+        &out,
+    );
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(t.contains("/dev/zero") && t.contains("longer than"), "{t}");
+    assert!(!out.exists());
+}
