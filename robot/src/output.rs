@@ -97,13 +97,40 @@ pub fn folder_of(path: &Path) -> &Path {
     }
 }
 
+/// The writer's process id in a temporary file's name (`.NAME.pPID.RANDOM.partial`).
+pub(crate) fn partial_pid(name: &str) -> Option<u32> {
+    let (rest, _random) = name.strip_suffix(".partial")?.rsplit_once('.')?;
+    rest.rsplit_once(".p")?.1.parse().ok()
+}
+
+/// Removes the temporary files (`.NAME.pPID.RANDOM.partial`) in `dir` whose writer's process
+/// no longer runs: left by a writer killed with SIGKILL, which cannot clean up. Every writer
+/// does this in its folder before it starts. Best effort.
+pub(crate) fn remove_orphaned_partials(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if name.starts_with('.')
+            && partial_pid(&name).is_some_and(crate::staging::process_is_gone)
+            && entry.file_type().is_ok_and(|t| t.is_file())
+        {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
 /// A temporary file beside `path`, named `.NAME.pPID.RANDOM.partial` (the writer's process in
 /// the name, so that a later writer can tell an orphan), readable as an ordinary file (0644);
-/// the caller renames it into place when it is complete.
+/// the caller renames it into place when it is complete. Orphans of killed writers in the
+/// folder are removed first ([`remove_orphaned_partials`]).
 ///
 /// # Errors
 /// The I/O error of creating it (the folder is [`folder_of`]`(path)`).
 pub fn temp_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
+    remove_orphaned_partials(folder_of(path));
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -201,6 +228,29 @@ pub fn check_model_dir(out: &Path, model_files: &[&str], inputs: &[&Path]) -> Re
 
 #[cfg(test)]
 mod tests {
+
+    /// Outside hostile pass (P21): `kill -9` during `tasks --rrd/--mcap` left the hidden
+    /// temporary files until a later run wrote to the same path. Any writer in the folder now
+    /// removes the orphans of writers that are gone, and leaves a live writer's alone.
+    #[test]
+    fn a_new_temporary_file_removes_the_orphans_of_killed_writers() {
+        let dir = tempfile::tempdir().unwrap();
+        let orphan = dir.path().join(".old.rrd.p2147483646.abc123.partial");
+        let live = dir
+            .path()
+            .join(format!(".run.mcap.p{}.def456.partial", std::process::id()));
+        let other = dir.path().join(".notes.partial");
+        for p in [&orphan, &live, &other] {
+            std::fs::write(p, b"x").unwrap();
+        }
+        let tmp = temp_beside(&dir.path().join("new.rrd")).unwrap();
+        assert!(tmp.path().exists());
+        assert!(live.exists() && other.exists());
+        assert!(
+            !orphan.exists() || !cfg!(target_os = "linux"),
+            "the orphan of a gone process is left"
+        );
+    }
     use super::*;
 
     #[test]

@@ -57,12 +57,6 @@ impl std::fmt::Debug for RecordingWriter {
 /// that was killed before it could finish or clean up, s.
 pub const STALE_PARTIAL_SECS: u64 = 60;
 
-/// The writer's process id in a temporary recording's name (`.NAME.pPID.RANDOM.partial`).
-fn partial_pid(name: &str) -> Option<u32> {
-    let (rest, _random) = name.strip_suffix(".partial")?.rsplit_once('.')?;
-    rest.rsplit_once(".p")?.1.parse().ok()
-}
-
 /// Removes the temporary recordings in `dir` whose writer is gone (its process id, in the
 /// name, no longer runs) or that no writer has touched for [`STALE_PARTIAL_SECS`] (left by a
 /// writer killed with SIGKILL, which cannot clean up). A writer that is alive writes its file
@@ -79,7 +73,8 @@ fn remove_stale_partials(dir: &Path) {
         if !(name.starts_with('.') && name.ends_with(".partial")) {
             continue;
         }
-        let orphaned = partial_pid(&name).is_some_and(crate::staging::process_is_gone);
+        let orphaned =
+            crate::output::partial_pid(&name).is_some_and(crate::staging::process_is_gone);
         let stale = orphaned
             || entry
                 .metadata()
@@ -667,7 +662,7 @@ mod tests {
             std::process::id()
         ));
         assert_eq!(
-            partial_pid(&orphan.file_name().unwrap().to_string_lossy()),
+            crate::output::partial_pid(&orphan.file_name().unwrap().to_string_lossy()),
             Some(2147483646)
         );
         for p in [&old, &fresh, &mine, &orphan, &live] {

@@ -222,7 +222,8 @@ impl LoadedModel {
     /// (`None` for no detector).
     ///
     /// # Errors
-    /// A usage error when the model's joints are not the arm's, or its rate is another.
+    /// A usage error when the model's joints are not the arm's (named first: another arm's
+    /// model), or its rate is another.
     pub fn detector(
         &self,
         chain: &Chain,
@@ -231,6 +232,17 @@ impl LoadedModel {
         self.artifact
             .as_ref()
             .map(|a| {
+                // Another arm's model first: its rate would otherwise be the complaint.
+                if a.config.joint_names != chain.joint_names() {
+                    return Err(usage(anyhow::anyhow!(
+                        "the model of {} is for the arm `{}` (joints {}), not this one (joints \
+                         {}); give a model trained on this arm's logs",
+                        self.origin,
+                        a.config.robot,
+                        a.config.joint_names.join(", "),
+                        chain.joint_names().join(", ")
+                    )));
+                }
                 a.check_rate(Path::new(&self.origin), period_secs)
                     .map_err(usage)?;
                 StreamingDetector::new(a.clone(), chain.clone())

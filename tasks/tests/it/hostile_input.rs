@@ -773,3 +773,29 @@ fn a_file_name_with_a_control_character_is_shown_escaped() {
     let out = copre(&["log", "info", s(&path)]);
     assert!(!out.stderr.contains(&0x1b), "a raw escape in the error");
 }
+
+/// Outside hostile pass (P14): the G1's model given to the simulated ARX was refused as a
+/// sampling-rate problem of the model folder. It is refused as another arm's model.
+#[test]
+fn another_arms_model_is_named_as_such() {
+    let out = super::tasks(&[
+        "place",
+        "--scene",
+        "cup",
+        "--arm",
+        "sim",
+        "--detector",
+        "copre",
+        "--model",
+        "copre=models/g1-copre",
+        "--seed",
+        "1",
+    ]);
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("models/g1-copre") && stderr.contains("is for the arm"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("sampled at"), "{stderr}");
+}
