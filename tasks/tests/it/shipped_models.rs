@@ -149,13 +149,7 @@ fn a_frozen_signal_is_a_fault_within_half_a_second_not_a_contact() {
                 }
             }
         });
-        let out = copre_ok(&[
-            "detect",
-            "--model",
-            "models/arx-copre",
-            out_path.to_str().unwrap(),
-        ]);
-        assert!(out.contains("0 contact event(s)"), "{out}");
+        let out = detect_no_contact(&out_path);
         let fault = out
             .lines()
             .find_map(|l| l.strip_prefix("fault "))
@@ -183,13 +177,7 @@ fn a_frozen_signal_is_a_fault_within_half_a_second_not_a_contact() {
             state.tau_nm[4] += 15.0;
         }
     });
-    let out = copre_ok(&[
-        "detect",
-        "--model",
-        "models/arx-copre",
-        out_path.to_str().unwrap(),
-    ]);
-    assert!(out.contains("0 contact event(s)"), "{out}");
+    let out = detect_no_contact(&out_path);
     assert!(
         out.contains("joint 5's torque step over one sample (N·m) reads"),
         "{out}"
@@ -217,4 +205,17 @@ fn rewrite(
         w.write_state(&state).unwrap();
     }
     w.finish().unwrap();
+}
+
+/// `copre detect` with the shipped ARX model on `path`, asserting it reports no contact; its
+/// output.
+fn detect_no_contact(path: &Path) -> String {
+    let out = copre_ok(&[
+        "detect",
+        "--model",
+        "models/arx-copre",
+        path.to_str().unwrap(),
+    ]);
+    assert!(out.contains("0 contact event(s)"), "{out}");
+    out
 }
