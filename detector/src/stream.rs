@@ -412,6 +412,9 @@ struct Ranges {
     torque: Vec<f64>,
     /// The largest torque change over one sample, N·m: the joint's effort limit.
     torque_step: Vec<f64>,
+    /// The longest interval over which a torque change counts as one sample's, s (beyond it,
+    /// faulty samples lay between, and the torque may have moved legitimately meanwhile).
+    step_secs: f64,
 }
 
 /// How far a position may read outside its URDF limits before it is out of range, rad (an
@@ -419,7 +422,7 @@ struct Ranges {
 pub const POSITION_MARGIN_RAD: f64 = 0.5;
 
 impl Ranges {
-    fn of(limits: &copre_robot::JointLimits) -> Self {
+    fn of(limits: &copre_robot::JointLimits, step_secs: f64) -> Self {
         let bound = |x: f64| {
             if x.is_finite() && x > 0.0 {
                 2.0 * x + 1.0
@@ -462,6 +465,7 @@ impl Ranges {
                     }
                 })
                 .collect(),
+            step_secs,
         }
     }
 
@@ -525,7 +529,7 @@ impl Ranges {
                 // current reading, or a bit error): no contact the detector is for makes
                 // it, and a reading like this would poison the model's history.
                 let step = st.tau_nm[j] - p.state.tau_nm[j];
-                if step.abs() > self.torque_step[j] {
+                if dt <= self.step_secs && step.abs() > self.torque_step[j] {
                     return Some(out(RangeSignal::TorqueStep, step, self.torque_step[j]));
                 }
             }
@@ -617,7 +621,9 @@ impl Gate {
             frozen_secs: FROZEN_SIGNAL_SECS,
             freeze: Freeze::default(),
             stuck: vec![JointStuck::default(); joints],
-            ranges: limits.filter(|l| l.dof() == joints).map(Ranges::of),
+            ranges: limits
+                .filter(|l| l.dof() == joints)
+                .map(|l| Ranges::of(l, GAP_PERIODS * period_secs)),
             prev: None,
         }
     }
@@ -1297,6 +1303,17 @@ mod tests {
             Some(RangeSignal::TorqueStep)
         );
         assert_eq!(check(&|s| s.state.tau_nm[1] = 2.5), None);
+        // The same change after 60 ms of NaN samples is not one sample's step.
+        let mut g = Gate::new(2, 0.01, Some(&limits));
+        assert!(g.check(&sample(0.0)).is_ok());
+        for k in 1..7 {
+            let mut nan = sample(0.01 * f64::from(k));
+            nan.state.q_rad[0] = f64::NAN;
+            assert_eq!(g.check(&nan), Err(FaultKind::NonFinite));
+        }
+        let mut later = sample(0.07);
+        later.state.tau_nm[1] = 5.0;
+        assert_eq!(g.check(&later), Ok(()));
         // Commands no controller of the arm sends: 10 rad, 1e6 rad/s, a negative gain.
         assert_eq!(
             signal(check(&|s| s.command.q_rad[0] = 10.0)),

@@ -213,13 +213,14 @@ fn check_runs_alike<'a>(
     runs: impl Iterator<Item = &'a RunData>,
 ) -> anyhow::Result<()> {
     let period = first.meta.sample_period_secs;
+    let names = chain.joint_names();
     for r in runs {
-        if r.meta.joint_names != chain.joint_names() {
+        if r.meta.joint_names != names {
             return Err(crate::usage(anyhow::anyhow!(
                 "{}: joints {}; expected the robot's {}",
                 r.path.display(),
                 r.meta.joint_names.join(", "),
-                chain.joint_names().join(", ")
+                names.join(", ")
             )));
         }
         let p = r.meta.sample_period_secs;
