@@ -830,6 +830,9 @@ pub fn detect(a: DetectArgs) -> anyhow::Result<ExitCode> {
     artifact
         .check_joints(&run.path, &run.meta.joint_names)
         .map_err(usage)?;
+    if let Some(note) = description_note(&artifact, &chain, &run) {
+        eprintln!("note: {note}");
+    }
     check_long_enough(&artifact, &run)?;
     artifact
         .check_rate(&run.path, run.meta.sample_period_secs)
@@ -1132,6 +1135,43 @@ fn write_output(
     }
     w.finish()?;
     Ok(())
+}
+
+/// What to tell a user whose recording carries a `/robot_description` other than the model's
+/// URDF: the model's chain is what `detect` uses, so another arm's description, or text that is
+/// no URDF, is worth a word (`log check` refuses such files); `None` when it is the model's or
+/// absent.
+fn description_note(artifact: &ModelArtifact, chain: &Chain, run: &RunData) -> Option<String> {
+    let text = run.urdf_text.as_deref()?;
+    if text == artifact.config.urdf_text {
+        return None;
+    }
+    let file = run.path.display();
+    let c = &artifact.config;
+    Some(
+        match Chain::from_urdf_str(
+            text,
+            "its /robot_description",
+            Some(&c.base_link),
+            Some(&c.tip_link),
+        ) {
+            Err(e) => format!(
+                "{file}'s /robot_description is not a URDF of this arm copre reads ({e}); the \
+                 model's URDF is used"
+            ),
+            Ok(other) if other.joint_names() != chain.joint_names() => format!(
+                "{file}'s /robot_description describes another arm (`{}`, joints {}) than the \
+                 model's (`{}`); the model's URDF is used",
+                other.robot_name(),
+                other.joint_names().join(", "),
+                chain.robot_name()
+            ),
+            Ok(_) => format!(
+                "{file}'s /robot_description differs from the model's URDF (another version of \
+                 the arm's description?); the model's URDF is used"
+            ),
+        },
+    )
 }
 
 #[cfg(test)]

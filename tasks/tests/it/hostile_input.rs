@@ -799,3 +799,44 @@ fn another_arms_model_is_named_as_such() {
     );
     assert!(!stderr.contains("sampled at"), "{stderr}");
 }
+
+/// Outside hostile pass (P15): `detect` ignored a recording's `/robot_description` that was
+/// garbage or another arm's, where `log check` refuses such files. It notes it (the model's URDF
+/// is what it uses) and goes on.
+#[test]
+fn detect_notes_a_robot_description_that_is_not_the_models() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("other_urdf.mcap");
+    let chain = models::arx_l5().unwrap();
+    let meta = RecordingMeta {
+        robot: "arx_l5".into(),
+        joint_names: chain.joint_names(),
+        sample_period_secs: 0.032,
+        producer: "hostile_input test".into(),
+        extra: BTreeMap::new(),
+    };
+    let mut w = RecordingWriter::create(&path, &meta, Some("<robot name=\"x\"/>")).unwrap();
+    w.write_command(
+        0.0,
+        &JointCommand::hold(vec![0.0; 6], vec![10.0; 6], vec![1.0; 6]),
+    )
+    .unwrap();
+    for i in 0..200 {
+        w.write_state(&JointState {
+            t_secs: i as f64 * 0.032,
+            q_rad: vec![0.0; 6],
+            qd_rad_s: vec![0.0; 6],
+            tau_nm: vec![0.5; 6],
+        })
+        .unwrap();
+    }
+    w.finish().unwrap();
+    let out = copre(&["detect", "--model", s(&arx_model()), s(&path)]);
+    let stderr = text(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("other_urdf.mcap's /robot_description is not a URDF of this arm")
+            && stderr.contains("the model's URDF is used"),
+        "{stderr}"
+    );
+}
