@@ -40,6 +40,19 @@ fn write_arx_at(
     edit: impl Fn(usize, &mut JointState),
 ) {
     let chain = models::arx_l5().unwrap();
+    write_arx_described(path, chain.urdf_text(), period, n, contact_from, edit);
+}
+
+/// [`write_arx_at`] with `urdf` as the recording's `/robot_description`.
+fn write_arx_described(
+    path: &Path,
+    urdf: &str,
+    period: f64,
+    n: usize,
+    contact_from: Option<f64>,
+    edit: impl Fn(usize, &mut JointState),
+) {
+    let chain = models::arx_l5().unwrap();
     let meta = RecordingMeta {
         robot: "arx_l5".into(),
         joint_names: chain.joint_names(),
@@ -47,7 +60,7 @@ fn write_arx_at(
         producer: "hostile_input test".into(),
         extra: BTreeMap::new(),
     };
-    let mut w = RecordingWriter::create(path, &meta, Some(chain.urdf_text())).unwrap();
+    let mut w = RecordingWriter::create(path, &meta, Some(urdf)).unwrap();
     // A command at time 0 even without states, so that the recording has commands.
     w.write_command(
         0.0,
@@ -807,30 +820,7 @@ fn another_arms_model_is_named_as_such() {
 fn detect_notes_a_robot_description_that_is_not_the_models() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("other_urdf.mcap");
-    let chain = models::arx_l5().unwrap();
-    let meta = RecordingMeta {
-        robot: "arx_l5".into(),
-        joint_names: chain.joint_names(),
-        sample_period_secs: 0.032,
-        producer: "hostile_input test".into(),
-        extra: BTreeMap::new(),
-    };
-    let mut w = RecordingWriter::create(&path, &meta, Some("<robot name=\"x\"/>")).unwrap();
-    w.write_command(
-        0.0,
-        &JointCommand::hold(vec![0.0; 6], vec![10.0; 6], vec![1.0; 6]),
-    )
-    .unwrap();
-    for i in 0..200 {
-        w.write_state(&JointState {
-            t_secs: i as f64 * 0.032,
-            q_rad: vec![0.0; 6],
-            qd_rad_s: vec![0.0; 6],
-            tau_nm: vec![0.5; 6],
-        })
-        .unwrap();
-    }
-    w.finish().unwrap();
+    write_arx_described(&path, "<robot name=\"x\"/>", 0.032, 200, None, |_, _| {});
     let out = copre(&["detect", "--model", s(&arx_model()), s(&path)]);
     let stderr = text(&out.stderr);
     assert!(out.status.success(), "{stderr}");
